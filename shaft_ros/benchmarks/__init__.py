@@ -1,0 +1,1 @@
+"""Benchmarks behind ``shaft-ros bench``: each module has ``run(args) -> int`` and prints one table."""

@@ -1,0 +1,83 @@
+"""The single ``shaft-ros`` command: one subcommand per module in this package.
+
+Subcommand modules are imported only when used, so ``shaft-ros params`` never loads rclpy or numba.
+Each module defines ``add_arguments(parser)`` and ``run(args) -> int``.
+Arguments after ``--ros-args`` are handed untouched to rclpy as ``args.ros_args``.
+"""
+
+import argparse
+import importlib
+import sys
+
+# name -> (module, one-line help)
+COMMANDS = {
+    "sim": ("shaft_ros.cli.sim", "run the real-time simulation node"),
+    "simulate": ("shaft_ros.cli.simulate", "batch run of the model, as fast as possible, to CSV or a bag"),
+    "params": ("shaft_ros.cli.params", "print the fully resolved parameter set"),
+    "modes": ("shaft_ros.cli.modes", "natural frequencies, mode shapes and critical speeds"),
+    "spectrum": ("shaft_ros.cli.spectrum", "order spectra of a recorded run: peak table, JSON, CSV, paper panels"),
+    "waterfall": ("shaft_ros.cli.waterfall", "order-rpm waterfall of a speed sweep with Campbell lines"),
+    "analyze": ("shaft_ros.cli.analyze", "live (or bag) rolling order spectra and order-limit diagnostics"),
+    "bench": ("shaft_ros.cli.bench", "benchmarks: stepping kernel, node, recorder, spectrum"),
+}
+
+
+class CliError(Exception):
+    """A user-facing failure: printed as one line, exit status 2, no traceback."""
+
+
+def _split_ros_args(argv):
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="shaft-ros", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        importlib.import_module(module).add_arguments(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def _command_module(argv):
+    """Import only the module the user asked for; fall back to the full parser for help and errors."""
+    for a in argv:
+        if a in COMMANDS:
+            return a
+        if not a.startswith("-"):
+            return None
+    return None
+
+
+def main(argv=None):
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros_args = _split_ros_args(argv)
+    name = _command_module(own)
+    if name is None:
+        parser = build_parser()
+    else:
+        module, help_text = COMMANDS[name]
+        parser = argparse.ArgumentParser(prog="shaft-ros")
+        sub = parser.add_subparsers(dest="command", required=True)
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        importlib.import_module(module).add_arguments(p)
+        p.set_defaults(_module=module)
+    args = parser.parse_args(own)
+    args.ros_args = ros_args
+    from shaft_ros.errors import ShaftError
+
+    try:
+        return int(importlib.import_module(args._module).run(args) or 0)
+    except (CliError, ShaftError) as exc:
+        print(f"shaft-ros {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        # The reader (``| head``) left; nothing else to say.
+        sys.stderr.close()
+        return 0

@@ -1,0 +1,30 @@
+"""``shaft-ros bench``: print benchmark tables. Without a flag, the stepping kernel."""
+
+import importlib
+
+SUITES = {
+    "kernel": "stepping kernel vs scipy solve_ivp and a numpy RK4 (default)",
+    "node": "the simulation node at 1 kHz with an independent subscriber process",
+    "record": "MCAP recording and replay throughput",
+    "spectrum": "offline spectra, waterfall and the live analysis node",
+}
+
+
+def add_arguments(parser):
+    for name, help_text in SUITES.items():
+        if name != "kernel":
+            parser.add_argument(f"--{name}", action="store_true", help=help_text)
+    parser.add_argument("--all", action="store_true", help="every suite, one after the other")
+    parser.add_argument("--quick", action="store_true", help="shorter runs (for a smoke check, not for figures)")
+
+
+def run(args):
+    chosen = [n for n in SUITES if n != "kernel" and getattr(args, n, False)]
+    if args.all:
+        chosen = list(SUITES)
+    elif not chosen:
+        chosen = ["kernel"]
+    status = 0
+    for name in chosen:
+        status |= importlib.import_module(f"shaft_ros.benchmarks.{name}").run(args) or 0
+    return status

@@ -1,0 +1,24 @@
+"""``shaft-ros params``: the fully resolved parameter set, as YAML or JSON."""
+
+import json
+
+import yaml
+
+from shaft_ros.cli.common import add_model_arguments, params_from_args
+from shaft_ros.params import field_docs
+
+
+def add_arguments(parser):
+    add_model_arguments(parser)
+    parser.add_argument("--json", action="store_true", help="print JSON instead of YAML")
+    parser.add_argument("--help-fields", action="store_true", help="list every parameter with its unit and meaning")
+
+
+def run(args):
+    if args.help_fields:
+        for name, doc in field_docs().items():
+            print(f"{name:28s} {doc}")
+        return 0
+    values = params_from_args(args).to_dict()
+    print(json.dumps(values, indent=2) if args.json else yaml.safe_dump(values, sort_keys=False), end="\n" if args.json else "")
+    return 0

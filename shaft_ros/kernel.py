@@ -1,0 +1,324 @@
+"""The compiled right-hand side and RK4 stepping loop of the shafting model (numba, cached on disk).
+
+Everything here works on flat float64 arrays laid out by :mod:`shaft_ros.model`, so the loop runs without
+Python objects. State layout (24): positions [beta_1, y_1, ..., beta_6, y_6] then their velocities.
+Units: rad, m, s, N, N m. The same functions run uncompiled through ``.py_func`` for debugging.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Scalar coefficient vector layout (see model.Model.coefficients)
+C_R = 0            # crank radius r [m]
+C_LAMBDA = 1       # r / l [-]
+C_MH = 2           # reciprocating mass [kg]
+C_EPS = 3          # sign smoothing width [rad], 0 = exact sgn
+C_GAS = 4          # 1 = gas force on
+C_RECIP = 5        # 1 = reciprocating inertia force on
+C_THRUST = 6       # 1 = propeller thrust on
+C_PTORQUE = 7      # 1 = propeller torque on
+C_VARI = 8         # crank inertia: 0 constant, 1 paper eq. (34), 2 exact slider-crank
+C_ROD = 9          # 0 tan(alpha) = 0, 1 exact rod angle
+C_LAW = 10         # 0 constant load, 1 propeller law (omega / rated)^2
+C_STEADY = 11      # 1 = propeller carries the engine's mean torque
+C_RATED_OMEGA = 12 # rated speed [rad/s]
+C_MEAN_TORQUE = 13 # engine mean torque at load scale 1 [N m]
+C_PT_AMP = 14      # propeller torque amplitude [N m]
+C_BLADES = 15      # propeller blades [-]
+C_LIM_B = 16       # runaway twist [rad]
+C_LIM_Y = 17       # runaway axial displacement [m]
+C_GAS0 = 18        # 4 gas coefficients [N]
+C_THR0 = 22        # 4 thrust coefficients [N]
+N_COEFF = 26
+
+# Per-segment table columns: k_t, k_l, k_c, c_t, c_l
+S_KT, S_KL, S_KC, S_CT, S_CL = range(5)
+# Per-mass table columns: mean inertia, rotating part for the exact inertia, mass, and the inverses
+# of mean inertia and mass (the loop multiplies rather than divides where the value is constant)
+M_I0, M_IROT, M_M, M_INV_I0, M_INV_M = range(5)
+# Per-cylinder table columns: cos(phase), sin(phase), equivalent longitudinal force factor of eq. (31)
+Y_COS, Y_SIN, Y_PL = range(3)
+
+# Sample row layout
+COL_T, COL_PHI, COL_OMEGA = 0, 1, 2
+COL_POS = 3
+COL_VEL = 15
+COL_TORQUE = 27
+COL_FORCE = 33
+N_COLS = 39
+
+# Reassociation and contraction speed the loop up; NaN/inf semantics stay strict because the runaway
+# guard depends on them. error_model="numpy" drops the Python zero-division checks in the hot loop.
+jit = njit(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+
+NSEG = 6
+NMASS = 7
+NSTATE = 24
+
+
+@jit
+def slider_kinematics(ca, sa, lam, r):
+    """Piston position derivatives w.r.t. crank angle: (dy_B/da [m/rad], d2y_B/da2 [m/rad^2], cos alpha).
+
+    y_B = r cos a + l sqrt(1 - lam^2 sin^2 a) (eq. 7); the second derivative is eq. (33) divided by omega^2.
+    """
+    root = math.sqrt(1.0 - lam * lam * sa * sa)
+    d1 = -r * sa - r * lam * sa * ca / root
+    d2 = -r * ca - r * lam * ((ca * ca - sa * sa) / root + lam * lam * sa * sa * ca * ca / (root * root * root))
+    return d1, d2, root
+
+
+@jit
+def crank_loads(ca, sa, omega, alpha, scale, c):
+    """Torque on the crank [N m], radial force [N] and dy_B/da [m/rad] of one cylinder at crank angle a.
+
+    ca, sa: cos and sin of the cylinder's crank angle; omega [rad/s], alpha [rad/s^2]: crankshaft speed and
+    acceleration; scale: load-law factor on the gas force.
+    """
+    r = c[C_R]
+    lam = c[C_LAMBDA]
+    d1, d2, cos_alpha = slider_kinematics(ca, sa, lam, r)
+    force = 0.0
+    if c[C_GAS] != 0.0:
+        c2 = ca * ca - sa * sa
+        s2 = 2.0 * sa * ca
+        force = scale * (c[C_GAS0] * ca + c[C_GAS0 + 1] * c2 + c[C_GAS0 + 2] * sa + c[C_GAS0 + 3] * s2)
+    if c[C_RECIP] != 0.0:
+        force += c[C_MH] * (d2 * omega * omega + d1 * alpha)
+    if c[C_ROD] != 0.0:
+        sin_alpha = lam * sa
+        sin_sum = sa * cos_alpha + ca * sin_alpha
+        cos_sum = ca * cos_alpha - sa * sin_alpha
+        return force * r * sin_sum / cos_alpha, force * cos_sum / cos_alpha, d1
+    return force * r * sa, force * ca, d1
+
+
+@jit
+def segment_loads(s, c, seg, torque, force, fix_i=-1, fix_sign=0.0):
+    """Segment torques T_i [N m] and axial forces F_i [N] from the state, written into torque and force.
+
+    T = k_t b + k_c sgn(b) y + c_t b',  F = k_l y + k_c |b| + c_l y': the gradient of the segment potential
+    1/2 k_t b^2 + 1/2 k_l y^2 + k_c |b| y plus viscous damping. With eps > 0, |b| -> eps ln cosh(b/eps)
+    whose derivative is tanh(b/eps), so the smoothed model stays conservative. Segment fix_i (if >= 0)
+    takes sgn(b) = fix_sign: the one-sided limit while a step is integrated up to its zero crossing.
+    """
+    eps = c[C_EPS]
+    for i in range(NSEG):
+        b = s[2 * i]
+        y = s[2 * i + 1]
+        if eps > 0.0:
+            u = b / eps
+            sg = math.tanh(u)
+            au = abs(u)
+            ab = eps * (au + math.log1p(math.exp(-2.0 * au)) - math.log(2.0))
+        else:
+            sg = 1.0 if b > 0.0 else (-1.0 if b < 0.0 else 0.0)
+            if i == fix_i:
+                sg = fix_sign
+            ab = abs(b)
+        torque[i] = seg[i, S_KT] * b + seg[i, S_KC] * sg * y + seg[i, S_CT] * s[12 + 2 * i]
+        force[i] = seg[i, S_KL] * y + seg[i, S_KC] * ab + seg[i, S_CL] * s[13 + 2 * i]
+
+
+@jit
+def rhs(s, phi, omega, alpha, c, seg, mas, cyl, ds, torque, force, acc_t, acc_x, fix_i=-1, fix_sign=0.0):
+    """Time derivative ds of state s at crank angle phi [rad], speed omega [rad/s], acceleration alpha [rad/s^2].
+
+    Per mass j: I_j theta_j'' = T_j - T_(j-1) + M_j,  m_j x_j'' = F_j - F_(j-1) + P_j (T_0 = T_7 = 0);
+    relative accelerations are differences of neighbours. torque, force (6) and acc_t, acc_x (7) are scratch;
+    fix_i, fix_sign as in segment_loads.
+    """
+    segment_loads(s, c, seg, torque, force, fix_i, fix_sign)
+    scale = 1.0
+    if c[C_LAW] != 0.0:
+        scale = (omega / c[C_RATED_OMEGA]) ** 2
+    cp = math.cos(phi)
+    sp = math.sin(phi)
+    # Mass 1: the propeller
+    m_ext = 0.0
+    p_ext = 0.0
+    if c[C_PTORQUE] != 0.0:
+        # cos(blades * phi) by the Chebyshev recurrence from cos(phi): cheaper than another cos
+        cos_prev, cos_n = 1.0, cp
+        for _ in range(int(c[C_BLADES]) - 1):
+            cos_prev, cos_n = cos_n, 2.0 * cp * cos_n - cos_prev
+        m_ext = scale * c[C_PT_AMP] * cos_n
+    if c[C_STEADY] != 0.0:
+        m_ext -= scale * c[C_MEAN_TORQUE]
+    if c[C_THRUST] != 0.0:
+        c2 = cp * cp - sp * sp
+        s2 = 2.0 * sp * cp
+        p_ext = scale * (c[C_THR0] * cp + c[C_THR0 + 1] * c2 + c[C_THR0 + 2] * sp + c[C_THR0 + 3] * s2)
+    acc_t[0] = (torque[0] + m_ext) * mas[0, M_INV_I0]
+    acc_x[0] = (force[0] + p_ext) * mas[0, M_INV_M]
+    # Masses 2-7: cranks 1-6, cylinder i at crank angle phi + phase_i
+    vari = c[C_VARI]
+    for i in range(NSEG):
+        j = i + 1
+        ca = cp * cyl[i, Y_COS] - sp * cyl[i, Y_SIN]
+        sa = sp * cyl[i, Y_COS] + cp * cyl[i, Y_SIN]
+        m_t, p_r, d1 = crank_loads(ca, sa, omega, alpha, scale, c)
+        t_right = torque[j] if j < NSEG else 0.0
+        f_right = force[j] if j < NSEG else 0.0
+        if vari == 1.0:
+            acc_t[j] = (t_right - torque[i] + m_t) / (mas[j, M_I0] * (1.0 - c[C_LAMBDA] * (ca * ca - sa * sa)))
+        elif vari == 2.0:
+            acc_t[j] = (t_right - torque[i] + m_t) / (mas[j, M_IROT] + c[C_MH] * d1 * d1)
+        else:
+            acc_t[j] = (t_right - torque[i] + m_t) * mas[j, M_INV_I0]
+        acc_x[j] = (f_right - force[i] + cyl[i, Y_PL] * p_r) * mas[j, M_INV_M]
+    for k in range(12):
+        ds[k] = s[12 + k]
+    for i in range(NSEG):
+        ds[12 + 2 * i] = acc_t[i + 1] - acc_t[i]
+        ds[13 + 2 * i] = acc_x[i + 1] - acc_x[i]
+
+
+@jit
+def bad_component(s, c):
+    """Index of the first state component that is non-finite or beyond the runaway limits, or -1."""
+    for k in range(12):
+        lim = c[C_LIM_B] if k % 2 == 0 else c[C_LIM_Y]
+        if not abs(s[k]) <= lim:
+            return k
+    for k in range(12, NSTATE):
+        if not math.isfinite(s[k]):
+            return k
+    return -1
+
+
+@jit
+def rk4_step(s, tau, h, phi0, om0, alpha, c, seg, mas, cyl, out, work, torque, force, acc_t, acc_x,
+             fix_i=-1, fix_sign=0.0):
+    """One RK4 step of length h [s] from state s at time tau [s] after the start of the outer step, where the
+    crankshaft was at phi0 [rad], om0 [rad/s] with constant acceleration alpha [rad/s^2]. Result in out.
+    work: (4, 24) scratch; fix_i, fix_sign as in segment_loads."""
+    k1, k2, k3, tmp = work[0], work[1], work[2], work[3]
+    th = tau + 0.5 * h
+    te = tau + h
+    rhs(s, phi0 + om0 * tau + 0.5 * alpha * tau * tau, om0 + alpha * tau, alpha,
+        c, seg, mas, cyl, k1, torque, force, acc_t, acc_x, fix_i, fix_sign)
+    for k in range(NSTATE):
+        tmp[k] = s[k] + 0.5 * h * k1[k]
+    phi_h = phi0 + om0 * th + 0.5 * alpha * th * th
+    rhs(tmp, phi_h, om0 + alpha * th, alpha, c, seg, mas, cyl, k2, torque, force, acc_t, acc_x, fix_i, fix_sign)
+    for k in range(NSTATE):
+        tmp[k] = s[k] + 0.5 * h * k2[k]
+    rhs(tmp, phi_h, om0 + alpha * th, alpha, c, seg, mas, cyl, k3, torque, force, acc_t, acc_x, fix_i, fix_sign)
+    for k in range(NSTATE):
+        tmp[k] = s[k] + h * k3[k]
+    rhs(tmp, phi0 + om0 * te + 0.5 * alpha * te * te, om0 + alpha * te, alpha,
+        c, seg, mas, cyl, out, torque, force, acc_t, acc_x, fix_i, fix_sign)
+    for k in range(NSTATE):
+        out[k] = s[k] + h / 6.0 * (k1[k] + 2.0 * (k2[k] + k3[k]) + out[k])
+
+
+@jit
+def first_crossing(a, b, h):
+    """Earliest fraction x in (0, 1) of a step of h [s] from state a to state b at which some beta_i crosses
+    zero, located on the cubic Hermite interpolant of beta_i and its rate; (segment, x) or (-1, 1.0)."""
+    best_i = -1
+    best_x = 1.0
+    for i in range(NSEG):
+        p0 = a[2 * i]
+        p1 = b[2 * i]
+        if p0 == 0.0 or (p0 > 0.0) == (p1 > 0.0):
+            continue
+        m0 = a[12 + 2 * i] * h
+        m1 = b[12 + 2 * i] * h
+        lo, hi = 0.0, 1.0
+        for _ in range(40):
+            x = 0.5 * (lo + hi)
+            x2 = x * x
+            x3 = x2 * x
+            v = (2 * x3 - 3 * x2 + 1) * p0 + (x3 - 2 * x2 + x) * m0 + (-2 * x3 + 3 * x2) * p1 + (x3 - x2) * m1
+            if (v > 0.0) == (p0 > 0.0):
+                lo = x
+            else:
+                hi = x
+            if hi - lo < 1e-9:
+                break
+        if hi < best_x:
+            best_i = i
+            best_x = hi
+    return best_i, best_x
+
+
+MAX_SPLITS = 8
+
+
+@jit
+def advance(s, kin, step, n_samples, decim, dt, c, seg, mas, cyl, out):
+    """Advance n_samples * decim steps of dt [s]; write one row of ``out`` every decim steps.
+
+    s (24): state, updated in place. kin: [phi (rad), omega (rad/s), omega set point (rad/s), largest
+    |alpha| (rad/s^2)], updated in place; omega moves toward the set point at the largest rate that does
+    not overshoot, with phi integrated exactly for that constant acceleration. step[0]: global step count,
+    updated (time = step * dt keeps the output on an exact grid across calls).
+    With the exact sgn (eps = 0) a step in which some beta_i changes sign is split at the crossing, so RK4
+    never integrates across the jump of the coupling torque; that keeps its fourth order (and the energy).
+    Returns (rows written, index of the bad state component or -1).
+    """
+    work = np.empty((4, NSTATE))
+    cur = np.empty(NSTATE)
+    trial = np.empty(NSTATE)
+    torque = np.empty(NSEG)
+    force = np.empty(NSEG)
+    acc_t = np.empty(NMASS)
+    acc_x = np.empty(NMASS)
+    locate = c[C_EPS] == 0.0
+    for row in range(n_samples):
+        for _ in range(decim):
+            phi = kin[0]
+            omega = kin[1]
+            diff = kin[2] - omega
+            if abs(diff) <= kin[3] * dt:
+                alpha = diff / dt
+            else:
+                alpha = math.copysign(kin[3], diff)
+            tau = 0.0
+            for split in range(MAX_SPLITS + 1):
+                h = dt - tau
+                rk4_step(s, tau, h, phi, omega, alpha, c, seg, mas, cyl, trial, work, torque, force, acc_t, acc_x)
+                if not locate or split == MAX_SPLITS:
+                    break
+                seg_i, x = first_crossing(s, trial, h)
+                if seg_i < 0:
+                    break
+                # The trial integrated across the jump of sgn and is only first-order accurate there; locate
+                # the crossing on the continuation of the old side instead, which is smooth.
+                old_sign = math.copysign(1.0, s[2 * seg_i])
+                rk4_step(s, tau, h, phi, omega, alpha, c, seg, mas, cyl, cur, work, torque, force, acc_t, acc_x,
+                         seg_i, old_sign)
+                seg_c, x_c = first_crossing(s, cur, h)
+                if seg_c == seg_i:
+                    x = x_c
+                if x * h < 1e-6 * dt or x > 1.0 - 1e-6:
+                    break
+                rk4_step(s, tau, x * h, phi, omega, alpha, c, seg, mas, cyl, cur, work, torque, force, acc_t, acc_x,
+                         seg_i, old_sign)
+                # Land on the far side of the crossing (the landing is within ~1e-9 h of it), so that the
+                # rest of the step sees the new sign of beta from its first stage on.
+                if (cur[2 * seg_i] > 0.0) == (old_sign > 0.0):
+                    cur[2 * seg_i] = -1e-300 * old_sign
+                s[:] = cur
+                tau += x * h
+            s[:] = trial
+            kin[0] = phi + omega * dt + 0.5 * alpha * dt * dt
+            kin[1] = omega + alpha * dt
+            step[0] += 1
+            bad = bad_component(s, c)
+            if bad >= 0:
+                return row, bad
+        segment_loads(s, c, seg, torque, force)
+        out[row, COL_T] = step[0] * dt
+        out[row, COL_PHI] = kin[0]
+        out[row, COL_OMEGA] = kin[1]
+        for k in range(NSTATE):
+            out[row, COL_POS + k] = s[k]
+        for i in range(NSEG):
+            out[row, COL_TORQUE + i] = torque[i]
+            out[row, COL_FORCE + i] = force[i]
+    return n_samples, -1

@@ -1,0 +1,131 @@
+"""The shafting model as an object that owns its coefficient arrays, built once from a ShaftParams.
+
+Relative coordinates as in the paper: beta_i = theta_(i+1) - theta_i [rad], y_i = x_(i+1) - x_i [m].
+The paper's multi-crank equations (24)-(26) print k_t / k_l where the coupling stiffness belongs; this model
+uses the form that its self-consistent unit-crank equations (19)-(21) generalise to (see README, Physics).
+"""
+
+import math
+
+import numpy as np
+
+from shaft_ros import kernel as K
+from shaft_ros.params import N_CYLINDERS, N_MASSES, N_SEGMENTS
+
+RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+_QUADRATURE_POINTS = 3600
+
+
+def _grid():
+    a = np.linspace(0.0, 2.0 * math.pi, _QUADRATURE_POINTS, endpoint=False)
+    return np.cos(a), np.sin(a)
+
+
+class Model:
+    """Coefficient arrays of the compiled kernel, derived quantities, and energy of a state.
+
+    Attributes: ``params`` (ShaftParams), ``coefficients`` (scalar vector, kernel.C_* layout),
+    ``segments`` (6 x 5: k_t, k_l, k_c, c_t, c_l), ``masses`` (7 x 5: I_0, I_rot, m, 1/I_0, 1/m), ``cylinders``
+    (6 x 3: cos phase, sin phase, eq. (31) factor).
+    """
+
+    def __init__(self, params):
+        self.params = p = params
+        inertia = np.asarray(p.inertia, float)
+        mass = np.asarray(p.mass, float)
+        kt = np.asarray(p.k_t, float)
+        kl = np.asarray(p.k_l, float)
+
+        self.segments = np.empty((N_SEGMENTS, 5))
+        self.segments[:, K.S_KT] = kt
+        self.segments[:, K.S_KL] = kl
+        self.segments[:, K.S_KC] = p.k_c
+        self.segments[:, K.S_CT] = self.damping_coefficients(kt, inertia, p.damping_ratio_torsional)
+        self.segments[:, K.S_CL] = self.damping_coefficients(kl, mass, p.damping_ratio_axial)
+
+        c = np.zeros(K.N_COEFF)
+        c[K.C_R] = p.crank_radius
+        c[K.C_LAMBDA] = p.speed_ratio_lambda
+        c[K.C_MH] = p.reciprocating_mass
+        c[K.C_EPS] = p.sign_smoothing
+        c[K.C_GAS] = p.gas
+        c[K.C_RECIP] = p.reciprocating_inertia
+        c[K.C_THRUST] = p.propeller_thrust
+        c[K.C_PTORQUE] = p.propeller_torque
+        c[K.C_VARI] = {"off": 0, "paper": 1, "exact": 2}[p.variable_inertia]
+        c[K.C_ROD] = p.rod_angle == "exact"
+        c[K.C_LAW] = p.load_law == "propeller"
+        c[K.C_STEADY] = p.steady_load
+        c[K.C_RATED_OMEGA] = p.rated_rpm * RPM_TO_RAD_S
+        c[K.C_PT_AMP] = p.propeller_torque_amplitude
+        c[K.C_BLADES] = p.propeller_blades
+        c[K.C_LIM_B] = p.runaway_twist
+        c[K.C_LIM_Y] = p.runaway_axial
+        c[K.C_GAS0:K.C_GAS0 + 4] = p.gas_force
+        c[K.C_THR0:K.C_THR0 + 4] = p.propeller_thrust_force
+        self.coefficients = c
+
+        phases = np.asarray(p.firing_phase, float)
+        self.cylinders = np.empty((N_CYLINDERS, 3))
+        self.cylinders[:, K.Y_COS] = np.cos(phases)
+        self.cylinders[:, K.Y_SIN] = np.sin(phases)
+        # Eq. (31) with the crank radius of eq. (14), which (31) drops: P_l = k_l r l_p^2 P_r / (8 EI) [N]
+        self.cylinders[:, K.Y_PL] = kl * p.crank_radius * p.pin_length**2 / (8.0 * p.pin_bending_stiffness)
+
+        self.masses = np.empty((N_MASSES, 5))
+        self.masses[:, K.M_I0] = inertia
+        self.masses[:, K.M_M] = mass
+        self.masses[:, K.M_INV_I0] = 1.0 / inertia
+        self.masses[:, K.M_INV_M] = 1.0 / mass
+        # Exact slider-crank inertia I = I_rot + m_h (dy_B/da)^2, with I_rot chosen so the mean over a
+        # revolution equals the paper's I_o; the propeller has no slider.
+        self.masses[:, K.M_IROT] = inertia
+        self.masses[1:, K.M_IROT] -= p.reciprocating_mass * self.mean_slider_velocity_squared()
+        c[K.C_MEAN_TORQUE] = self.mean_engine_torque()
+
+    @staticmethod
+    def damping_coefficients(stiffness, inertia, ratio):
+        """Viscous coefficient of each segment [N m s/rad or N s/m]: ratio of the critical value of the
+        segment as a two-mass oscillator, c = 2 zeta sqrt(k mu), mu = m_i m_(i+1) / (m_i + m_(i+1))."""
+        mu = inertia[:-1] * inertia[1:] / (inertia[:-1] + inertia[1:])
+        return 2.0 * ratio * np.sqrt(stiffness * mu)
+
+    def mean_slider_velocity_squared(self):
+        """Mean over a revolution of (dy_B/da)^2 [m^2/rad^2]."""
+        lam, r = self.params.speed_ratio_lambda, self.params.crank_radius
+        return float(np.mean([K.slider_kinematics(ca, sa, lam, r)[0] ** 2 for ca, sa in zip(*_grid())]))
+
+    def mean_engine_torque(self):
+        """Mean torque of all cylinders over a revolution at load scale 1 [N m] (the gas force's share; the
+        reciprocating inertia torque averages to zero at steady speed)."""
+        c, cyl = self.coefficients, self.cylinders
+        total = 0.0
+        for ca, sa in zip(*_grid()):
+            for i in range(N_CYLINDERS):
+                ci = ca * cyl[i, K.Y_COS] - sa * cyl[i, K.Y_SIN]
+                si = sa * cyl[i, K.Y_COS] + ca * cyl[i, K.Y_SIN]
+                total += K.crank_loads(ci, si, 0.0, 0.0, 1.0, c)[0]
+        return total / _QUADRATURE_POINTS
+
+    def potential_energy(self, state):
+        """Elastic energy of the segments [J] for a state (24,) or states (n, 24)."""
+        s = np.atleast_2d(state)
+        b, y = s[:, 0:12:2], s[:, 1:12:2]
+        kt, kl, kc = (self.segments[:, k] for k in (K.S_KT, K.S_KL, K.S_KC))
+        eps = self.params.sign_smoothing
+        ab = np.abs(b) if eps == 0 else eps * np.logaddexp(b / eps, -b / eps) - eps * math.log(2.0)
+        return (0.5 * kt * b**2 + 0.5 * kl * y**2 + kc * ab * y).sum(axis=1)
+
+    def kinetic_energy(self, state):
+        """Kinetic energy [J] of the motion relative to the centre of mass, at the mean inertias."""
+        s = np.atleast_2d(state)
+        total = 0.0
+        for vel, m in ((s[:, 12:24:2], self.masses[:, K.M_I0]), (s[:, 13:24:2], self.masses[:, K.M_M])):
+            absolute = np.concatenate([np.zeros((len(s), 1)), np.cumsum(vel, axis=1)], axis=1)
+            absolute -= (absolute @ m / m.sum())[:, None]
+            total = total + 0.5 * (absolute**2 @ m)
+        return total
+
+    def energy(self, state):
+        """Total mechanical energy [J] of the relative motion (conserved when unforced, undamped, constant I)."""
+        return self.kinetic_energy(state) + self.potential_energy(state)

@@ -1,0 +1,287 @@
+"""The model's parameter set: one typed record, loaded from YAML presets, files and ``key=value`` overrides.
+
+Mass 1 is the propeller, masses 2-7 are cranks 1-6; segment i joins masses i and i+1.
+Every field is in SI units; the one exception is speed, in rev/min as marine engineers quote it.
+"""
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+
+import yaml
+
+from shaft_ros.errors import ParameterError
+
+N_MASSES = 7
+N_SEGMENTS = 6
+N_CYLINDERS = 6
+
+VARIABLE_INERTIA_MODES = ("paper", "exact", "off")
+ROD_ANGLE_MODES = ("neglected", "exact")
+LOAD_LAWS = ("constant", "propeller")
+
+
+def _doc(text, **kw):
+    return field(metadata={"doc": text}, **kw)
+
+
+@dataclass(frozen=True)
+class ShaftParams:
+    """Parameters of the 7-mass torsional-longitudinal shafting model. Units in each field's doc."""
+
+    # Structure (paper Section 4.1)
+    inertia: tuple = _doc("mean equivalent rotational inertia of masses 1-7 (propeller, cranks 1-6) [kg m^2]")
+    mass: tuple = _doc("equivalent mass of masses 1-7 [kg]")
+    k_t: tuple = _doc("torsional stiffness of segments 1-6 [N m/rad]")
+    k_l: tuple = _doc("longitudinal stiffness of segments 1-6 [N/m]")
+    k_c: tuple = _doc("torsional-longitudinal coupling stiffness of segments 1-6 [N]; must satisfy k_c^2 < k_t k_l")
+    crank_radius: float = _doc("crank throw r [m]")
+    rod_length: float = _doc("connecting-rod length l [m]; must exceed r")
+    pin_length: float = _doc("crank-pin length l_p [m] (eq. 31)")
+    pin_diameter: float = _doc("crank-pin diameter d_p [m]; EI uses I = pi d_p^4 / 64")
+    youngs_modulus: float = _doc("Young's modulus E of the crank pin [Pa]")
+    reciprocating_mass: float = _doc("reciprocating mass m_h of piston and rod share per cylinder [kg]")
+    density: float = _doc("material density [kg/m^3]; listed in the paper, enters no equation")
+    firing_phase: tuple = _doc("firing phase of cylinders 1-6 [rad]")
+    # Excitation (eqs. 35-37)
+    gas_force: tuple = _doc("gas force coefficients a1, a2, b1, b2 [N] of a1 cos a + a2 cos 2a + b1 sin a + b2 sin 2a")
+    propeller_thrust_force: tuple = _doc("propeller thrust coefficients [N], same form as gas_force (eq. 36)")
+    propeller_torque_amplitude: float = _doc("propeller torque amplitude [N m] of amplitude * cos(blades * a) (eq. 37)")
+    propeller_blades: int = _doc("number of propeller blades (order of the propeller torque)")
+    rated_rpm: float = _doc("speed [rev/min] at which eqs. (35)-(37) hold; reference of the propeller law")
+    # Choices the paper leaves open
+    damping_ratio_torsional: float = _doc("viscous damping of each segment in torsion, fraction of critical [-]")
+    damping_ratio_axial: float = _doc("viscous damping of each segment in the axial direction, fraction of critical [-]")
+    sign_smoothing: float = _doc("width eps [rad] of sgn(b) -> tanh(b/eps), |b| -> eps ln cosh(b/eps); 0 = exact sgn")
+    gas: bool = _doc("apply the gas force of eq. (35) on every cylinder")
+    reciprocating_inertia: bool = _doc("add the reciprocating inertia force m_h * piston acceleration (eqs. 32-33)")
+    propeller_thrust: bool = _doc("apply the propeller thrust of eq. (36) on mass 1")
+    propeller_torque: bool = _doc("apply the propeller torque of eq. (37) on mass 1")
+    variable_inertia: str = _doc("crank inertia: 'paper' eq. (34), 'exact' slider-crank, 'off' = constant")
+    rod_angle: str = _doc("'neglected' (tan alpha = 0, eqs. 16-18) or 'exact' connecting-rod angle")
+    load_law: str = _doc("'constant' (eqs. 35-37 at every speed) or 'propeller' (scaled by (rpm/rated_rpm)^2)")
+    steady_load: bool = _doc("give the propeller a mean load torque equal to the engine's mean torque")
+    # Speed profile and numerics
+    ramp_rate: float = _doc("largest rate of change of speed [rev/min per s]", default=2.0)
+    max_rpm: float = _doc("highest speed set point accepted [rev/min]", default=150.0)
+    time_step: float = _doc("fixed RK4 step [s]", default=1.0e-4)
+    runaway_twist: float = _doc("|beta| beyond which the run counts as diverged [rad]", default=1.0)
+    runaway_axial: float = _doc("|y| beyond which the run counts as diverged [m]", default=0.1)
+    allow_unstable: bool = _doc("accept k_c^2 >= k_t k_l (the paper's own set); the runaway guard stops it", default=False)
+    preset: str = _doc("name of the preset this set started from", default="custom")
+
+    def __post_init__(self):
+        validate(self)
+
+    @property
+    def speed_ratio_lambda(self):
+        """r / l [-], the connecting-rod ratio of eqs. (4), (6), (34)."""
+        return self.crank_radius / self.rod_length
+
+    @property
+    def pin_bending_stiffness(self):
+        """EI of the crank pin [N m^2]."""
+        return self.youngs_modulus * math.pi * self.pin_diameter**4 / 64.0
+
+    def to_dict(self):
+        """Plain dict of every field (lists for vectors), as written to JSON and to recordings."""
+        return {f.name: list(v) if isinstance(v, tuple) else v for f in fields(self) for v in [getattr(self, f.name)]}
+
+    def replace(self, **changes):
+        """A copy with fields changed, validated again."""
+        return dataclasses.replace(self, **changes)
+
+
+VECTOR_LENGTHS = {
+    "inertia": N_MASSES,
+    "mass": N_MASSES,
+    "k_t": N_SEGMENTS,
+    "k_l": N_SEGMENTS,
+    "k_c": N_SEGMENTS,
+    "firing_phase": N_CYLINDERS,
+    "gas_force": 4,
+    "propeller_thrust_force": 4,
+}
+POSITIVE = ("crank_radius", "rod_length", "pin_length", "pin_diameter", "youngs_modulus", "rated_rpm",
+            "ramp_rate", "max_rpm", "time_step", "runaway_twist", "runaway_axial", "propeller_blades")
+NON_NEGATIVE = ("reciprocating_mass", "density", "damping_ratio_torsional", "damping_ratio_axial", "sign_smoothing")
+CHOICES = {"variable_inertia": VARIABLE_INERTIA_MODES, "rod_angle": ROD_ANGLE_MODES, "load_law": LOAD_LAWS}
+BOOLEANS = ("gas", "reciprocating_inertia", "propeller_thrust", "propeller_torque", "steady_load", "allow_unstable")
+
+
+def field_docs():
+    """{field name: doc string with unit}, for help texts and the README."""
+    return {f.name: f.metadata["doc"] for f in fields(ShaftParams)}
+
+
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def validate(p):
+    """Raise ParameterError naming the first field that breaks a rule."""
+    for name, n in VECTOR_LENGTHS.items():
+        v = getattr(p, name)
+        if not isinstance(v, tuple) or len(v) != n:
+            raise ParameterError(f"{name}: needs a list of {n} numbers, got {v!r}")
+        for i, x in enumerate(v):
+            if not _is_number(x) or not math.isfinite(x):
+                raise ParameterError(f"{name}[{i}]: must be a finite number, got {x!r}")
+    for name in ("inertia", "mass", "k_t", "k_l", "k_c"):
+        for i, x in enumerate(getattr(p, name)):
+            if x <= 0:
+                raise ParameterError(f"{name}[{i}]: must be positive, got {x!r}")
+    for name in POSITIVE + NON_NEGATIVE + ("propeller_torque_amplitude",):
+        x = getattr(p, name)
+        if not _is_number(x) or not math.isfinite(x):
+            raise ParameterError(f"{name}: must be a finite number, got {x!r}")
+    for name in POSITIVE:
+        if getattr(p, name) <= 0:
+            raise ParameterError(f"{name}: must be positive, got {getattr(p, name)!r}")
+    for name in NON_NEGATIVE:
+        if getattr(p, name) < 0:
+            raise ParameterError(f"{name}: must not be negative, got {getattr(p, name)!r}")
+    if not isinstance(p.propeller_blades, int) or isinstance(p.propeller_blades, bool):
+        raise ParameterError(f"propeller_blades: must be a whole number, got {p.propeller_blades!r}")
+    for name, options in CHOICES.items():
+        if getattr(p, name) not in options:
+            raise ParameterError(f"{name}: must be one of {', '.join(options)}, got {getattr(p, name)!r}")
+    for name in BOOLEANS:
+        if not isinstance(getattr(p, name), bool):
+            raise ParameterError(f"{name}: must be true or false, got {getattr(p, name)!r}")
+    if p.crank_radius >= p.rod_length:
+        raise ParameterError(
+            f"crank_radius: must be smaller than rod_length (r < l), got r = {p.crank_radius} m, l = {p.rod_length} m")
+    unstable = unstable_segments(p)
+    if unstable and not p.allow_unstable:
+        detail = "; ".join(f"segment {i}: k_c^2 = {p.k_c[i-1]**2:.3g} >= k_t k_l = {p.k_t[i-1]*p.k_l[i-1]:.3g}"
+                           for i in unstable)
+        raise ParameterError(
+            f"k_c: static stability needs k_c^2 < k_t * k_l in every segment; broken in segment"
+            f"{'s' if len(unstable) > 1 else ''} {', '.join(map(str, unstable))} ({detail}). "
+            f"set allow_unstable=true (--allow-unstable) to run it anyway")
+
+
+def unstable_segments(p):
+    """1-based numbers of the segments whose potential is indefinite (k_c^2 >= k_t k_l)."""
+    return [i + 1 for i in range(N_SEGMENTS) if p.k_c[i] ** 2 >= p.k_t[i] * p.k_l[i]]
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading
+
+def preset_names():
+    """Names of the presets shipped in the package."""
+    return sorted(Path(f.name).stem for f in resources.files("shaft_ros.presets").iterdir()
+                  if f.name.endswith(".yaml"))
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML 1.2 scalars: PyYAML (YAML 1.1) reads 1e8 as a string and off/no as false."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:float")]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_Loader.add_implicit_resolver("tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
+                              list("tTfF"))
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                  |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def _read_yaml(text, source):
+    try:
+        data = yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ParameterError(f"{source}: must hold a mapping of parameter names to values")
+    return data
+
+
+def _preset_dict(name, seen=()):
+    if name not in preset_names():
+        raise ParameterError(f"preset: unknown preset {name!r}; shipped presets: {', '.join(preset_names())}")
+    if name in seen:
+        raise ParameterError(f"preset {name!r}: 'base' chain loops back on itself")
+    text = resources.files("shaft_ros.presets").joinpath(f"{name}.yaml").read_text()
+    return _resolve_base(_read_yaml(text, f"preset {name!r}"), seen + (name,))
+
+
+def _resolve_base(data, seen=()):
+    data = dict(data)
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    merged = _preset_dict(base, seen)
+    merged.update(data)
+    return merged
+
+
+def parse_override(text):
+    """``key=value`` -> (key, value), the value read as YAML (numbers, true/false, [lists])."""
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ParameterError(f"override {text!r}: expected key=value")
+    return key, _read_yaml(f"v: {value}", f"override {text!r}")["v"] if value.strip() else None
+
+
+def _coerce(name, value):
+    if name in VECTOR_LENGTHS and isinstance(value, list):
+        return tuple(float(x) if _is_number(x) else x for x in value)
+    if name in POSITIVE + NON_NEGATIVE + ("propeller_torque_amplitude",) and _is_number(value) \
+            and name != "propeller_blades":
+        return float(value)
+    return value
+
+
+def from_dict(data, preset="custom"):
+    """Build and validate a ShaftParams from a mapping (unknown keys and missing fields are errors)."""
+    known = {f.name for f in fields(ShaftParams)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ParameterError(f"{unknown[0]}: unknown parameter (see 'shaft-ros params --help-fields')")
+    required = {f.name for f in fields(ShaftParams)
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING}
+    missing = sorted(required - set(data))
+    if missing:
+        raise ParameterError(f"{missing[0]}: missing (no preset or file gives it)")
+    values = {k: _coerce(k, v) for k, v in data.items()}
+    values.setdefault("preset", preset)
+    return ShaftParams(**values)
+
+
+def load_params(preset="default", file=None, overrides=(), allow_unstable=None):
+    """Resolve a parameter set: preset, then a YAML file (which may name its own ``base`` preset), then overrides.
+
+    ``overrides`` are ``key=value`` strings or (key, value) pairs. ``allow_unstable`` (if not None) wins over
+    the other sources. Raises ParameterError with a message naming the field and the rule.
+    """
+    data = _preset_dict(preset)
+    if file is not None:
+        path = Path(file)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ParameterError(f"parameter file {str(path)!r}: {exc.strerror}") from None
+        data.update(_resolve_base(_read_yaml(text, f"parameter file {str(path)!r}")))
+    for item in overrides:
+        key, value = parse_override(item) if isinstance(item, str) else item
+        data[key] = value
+    if allow_unstable is not None:
+        data["allow_unstable"] = bool(allow_unstable)
+    data.setdefault("preset", preset)
+    return from_dict(data, preset)

@@ -1,0 +1,1 @@
+"""YAML parameter presets shipped with shaft_ros."""

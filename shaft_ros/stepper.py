@@ -1,0 +1,141 @@
+"""Fixed-step RK4 stepper that carries the model's state between calls and returns decimated samples.
+
+The node calls :meth:`Stepper.run` every timer tick; a batch run calls it once. Speed follows set points
+at the ramp rate of the parameters, the crank angle integrating the speed so a command never jumps phase.
+"""
+
+import math
+
+import numpy as np
+
+from shaft_ros import kernel as K
+from shaft_ros.errors import DivergenceError, ParameterError
+from shaft_ros.model import RPM_TO_RAD_S, Model
+
+
+class Samples:
+    """Rows of the stepper's output on a uniform time grid. Every property is a numpy view.
+
+    t [s], crank_angle [rad] (unwrapped), omega [rad/s], rpm [rev/min]; beta, beta_dot [rad, rad/s],
+    y, y_dot [m, m/s], torque [N m], force [N]: arrays (n, 6), column i = segment i+1.
+    """
+
+    def __init__(self, rows):
+        self.rows = rows
+
+    def __len__(self):
+        return len(self.rows)
+
+    t = property(lambda self: self.rows[:, K.COL_T])
+    crank_angle = property(lambda self: self.rows[:, K.COL_PHI])
+    omega = property(lambda self: self.rows[:, K.COL_OMEGA])
+    rpm = property(lambda self: self.rows[:, K.COL_OMEGA] / RPM_TO_RAD_S)
+    beta = property(lambda self: self.rows[:, K.COL_POS:K.COL_VEL:2])
+    y = property(lambda self: self.rows[:, K.COL_POS + 1:K.COL_VEL:2])
+    beta_dot = property(lambda self: self.rows[:, K.COL_VEL:K.COL_TORQUE:2])
+    y_dot = property(lambda self: self.rows[:, K.COL_VEL + 1:K.COL_TORQUE:2])
+    torque = property(lambda self: self.rows[:, K.COL_TORQUE:K.COL_FORCE])
+    force = property(lambda self: self.rows[:, K.COL_FORCE:K.N_COLS])
+
+    @property
+    def states(self):
+        """(n, 24) state vectors: positions then velocities, interleaved beta_i, y_i."""
+        return self.rows[:, K.COL_POS:K.COL_TORQUE]
+
+    @staticmethod
+    def concatenate(parts):
+        return Samples(np.concatenate([p.rows for p in parts]) if parts else np.empty((0, K.N_COLS)))
+
+
+def _quantity(index):
+    """(segment 1-6, channel name) of a state index."""
+    pos = index % 12
+    name = ("beta", "y")[pos % 2] + ("_dot" if index >= 12 else "")
+    return pos // 2 + 1, f"{name}_{pos // 2 + 1}"
+
+
+class Stepper:
+    """RK4 integration of a Model at ``params.time_step``, sampled at ``sample_rate`` [Hz].
+
+    ``sample_rate * time_step`` must divide 1 (each sample is a whole number of steps).
+    """
+
+    def __init__(self, params, sample_rate=1000.0, initial_rpm=105.0):
+        self.model = Model(params)
+        self.params = params
+        steps = 1.0 / (sample_rate * params.time_step) if sample_rate > 0 else 0.0
+        self.steps_per_sample = round(steps)
+        if not math.isfinite(steps) or self.steps_per_sample < 1 or abs(steps - self.steps_per_sample) > 1e-9 * steps:
+            raise ParameterError(
+                f"sample_rate: {sample_rate:g} Hz needs a whole number (>= 1) of time steps of {params.time_step} s "
+                f"per sample; 1 / (sample_rate * time_step) = {steps:.6g}")
+        self.sample_rate = float(sample_rate)
+        self.initial_rpm = self._checked_rpm(initial_rpm, "initial_rpm")
+        self._step = np.zeros(1, np.int64)
+        self.reset()
+
+    def _checked_rpm(self, rpm, what):
+        if not isinstance(rpm, (int, float)) or not math.isfinite(rpm) or rpm < 0 or rpm > self.params.max_rpm:
+            raise ParameterError(f"{what}: must be a finite speed from 0 to max_rpm = {self.params.max_rpm} rev/min, "
+                                 f"got {rpm!r}")
+        return float(rpm)
+
+    def reset(self):
+        """Back to rest at the initial speed and crank angle 0; time goes on from where it was."""
+        self.state = np.zeros(K.NSTATE)
+        omega = self.initial_rpm * RPM_TO_RAD_S
+        self._kin = np.array([0.0, omega, omega, self.params.ramp_rate * RPM_TO_RAD_S])
+        self.failure = None
+
+    def set_speed(self, rpm):
+        """New speed set point [rev/min]; the speed ramps to it at ``ramp_rate``. Raises ParameterError if out of range."""
+        self._kin[2] = self._checked_rpm(rpm, "speed set point") * RPM_TO_RAD_S
+
+    @property
+    def time(self):
+        """Simulated time [s] of the last step (an exact multiple of the time step)."""
+        return float(self._step[0] * self.params.time_step)
+
+    @property
+    def sample_index(self):
+        """Number of sample periods since the start (the grid index of the last sample)."""
+        return int(self._step[0] // self.steps_per_sample)
+
+    @property
+    def crank_angle(self):
+        return float(self._kin[0])
+
+    @property
+    def rpm(self):
+        return float(self._kin[1] / RPM_TO_RAD_S)
+
+    @property
+    def set_point_rpm(self):
+        return float(self._kin[2] / RPM_TO_RAD_S)
+
+    @property
+    def ramping(self):
+        return self._kin[1] != self._kin[2]
+
+    def run(self, n_samples):
+        """Advance n_samples sample periods and return their Samples.
+
+        Raises DivergenceError (with ``.samples``, the good rows before it) when the state runs away;
+        the stepper then refuses to run until :meth:`reset`.
+        """
+        if self.failure is not None:
+            raise self.failure
+        out = np.empty((int(n_samples), K.N_COLS))
+        rows, bad = K.advance(self.state, self._kin, self._step, int(n_samples), self.steps_per_sample,
+                              self.params.time_step, self.model.coefficients, self.model.segments,
+                              self.model.masses, self.model.cylinders, out)
+        if bad >= 0:
+            segment, quantity = _quantity(bad)
+            self.failure = DivergenceError(self.time, segment, quantity, self.state[bad])
+            self.failure.samples = Samples(out[:rows])
+            raise self.failure
+        return Samples(out)
+
+    def run_for(self, duration):
+        """Advance ``duration`` [s] (rounded to whole samples) and return the Samples."""
+        return self.run(round(duration * self.sample_rate))
