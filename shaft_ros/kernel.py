@@ -65,8 +65,9 @@ def slider_kinematics(ca, sa, lam, r):
     y_B = r cos a + l sqrt(1 - lam^2 sin^2 a) (eq. 7); the second derivative is eq. (33) divided by omega^2.
     """
     root = math.sqrt(1.0 - lam * lam * sa * sa)
-    d1 = -r * sa - r * lam * sa * ca / root
-    d2 = -r * ca - r * lam * ((ca * ca - sa * sa) / root + lam * lam * sa * sa * ca * ca / (root * root * root))
+    inv = 1.0 / root
+    d1 = -r * sa - r * lam * sa * ca * inv
+    d2 = -r * ca - r * lam * inv * ((ca * ca - sa * sa) + lam * lam * sa * sa * ca * ca * inv * inv)
     return d1, d2, root
 
 
@@ -123,19 +124,15 @@ def segment_loads(s, c, seg, torque, force, fix_i=-1, fix_sign=0.0):
 
 
 @jit
-def rhs(s, phi, omega, alpha, c, seg, mas, cyl, ds, torque, force, acc_t, acc_x, fix_i=-1, fix_sign=0.0):
-    """Time derivative ds of state s at crank angle phi [rad], speed omega [rad/s], acceleration alpha [rad/s^2].
+def external_loads(cp, sp, omega, alpha, c, mas, cyl, ext):
+    """Loads that depend on the crank angle and speed but not on the state, written into ext (3, 7):
+    ext[0, j] torque on mass j [N m], ext[1, j] axial force [N], ext[2, j] 1 / inertia [1/(kg m^2)].
 
-    Per mass j: I_j theta_j'' = T_j - T_(j-1) + M_j,  m_j x_j'' = F_j - F_(j-1) + P_j (T_0 = T_7 = 0);
-    relative accelerations are differences of neighbours. torque, force (6) and acc_t, acc_x (7) are scratch;
-    fix_i, fix_sign as in segment_loads.
+    cp, sp: cos and sin of the crank angle phi; omega [rad/s]; alpha [rad/s^2].
     """
-    segment_loads(s, c, seg, torque, force, fix_i, fix_sign)
     scale = 1.0
     if c[C_LAW] != 0.0:
         scale = (omega / c[C_RATED_OMEGA]) ** 2
-    cp = math.cos(phi)
-    sp = math.sin(phi)
     # Mass 1: the propeller
     m_ext = 0.0
     p_ext = 0.0
@@ -151,8 +148,9 @@ def rhs(s, phi, omega, alpha, c, seg, mas, cyl, ds, torque, force, acc_t, acc_x,
         c2 = cp * cp - sp * sp
         s2 = 2.0 * sp * cp
         p_ext = scale * (c[C_THR0] * cp + c[C_THR0 + 1] * c2 + c[C_THR0 + 2] * sp + c[C_THR0 + 3] * s2)
-    acc_t[0] = (torque[0] + m_ext) * mas[0, M_INV_I0]
-    acc_x[0] = (force[0] + p_ext) * mas[0, M_INV_M]
+    ext[0, 0] = m_ext
+    ext[1, 0] = p_ext
+    ext[2, 0] = mas[0, M_INV_I0]
     # Masses 2-7: cranks 1-6, cylinder i at crank angle phi + phase_i
     vari = c[C_VARI]
     for i in range(NSEG):
@@ -160,20 +158,59 @@ def rhs(s, phi, omega, alpha, c, seg, mas, cyl, ds, torque, force, acc_t, acc_x,
         ca = cp * cyl[i, Y_COS] - sp * cyl[i, Y_SIN]
         sa = sp * cyl[i, Y_COS] + cp * cyl[i, Y_SIN]
         m_t, p_r, d1 = crank_loads(ca, sa, omega, alpha, scale, c)
-        t_right = torque[j] if j < NSEG else 0.0
-        f_right = force[j] if j < NSEG else 0.0
+        ext[0, j] = m_t
+        ext[1, j] = cyl[i, Y_PL] * p_r
         if vari == 1.0:
-            acc_t[j] = (t_right - torque[i] + m_t) / (mas[j, M_I0] * (1.0 - c[C_LAMBDA] * (ca * ca - sa * sa)))
+            ext[2, j] = 1.0 / (mas[j, M_I0] * (1.0 - c[C_LAMBDA] * (ca * ca - sa * sa)))
         elif vari == 2.0:
-            acc_t[j] = (t_right - torque[i] + m_t) / (mas[j, M_IROT] + c[C_MH] * d1 * d1)
+            ext[2, j] = 1.0 / (mas[j, M_IROT] + c[C_MH] * d1 * d1)
         else:
-            acc_t[j] = (t_right - torque[i] + m_t) * mas[j, M_INV_I0]
-        acc_x[j] = (f_right - force[i] + cyl[i, Y_PL] * p_r) * mas[j, M_INV_M]
+            ext[2, j] = mas[j, M_INV_I0]
+
+
+@jit
+def state_rhs(s, c, seg, mas, ext, ds, torque, force, fix_i=-1, fix_sign=0.0):
+    """Time derivative ds of state s under the loads ext of external_loads.
+
+    Per mass j: I_j theta_j'' = T_j - T_(j-1) + M_j,  m_j x_j'' = F_j - F_(j-1) + P_j (T_0 = T_7 = 0);
+    relative accelerations are differences of neighbours. torque, force (6) are scratch; fix_i, fix_sign as
+    in segment_loads.
+    """
+    segment_loads(s, c, seg, torque, force, fix_i, fix_sign)
     for k in range(12):
         ds[k] = s[12 + k]
-    for i in range(NSEG):
-        ds[12 + 2 * i] = acc_t[i + 1] - acc_t[i]
-        ds[13 + 2 * i] = acc_x[i + 1] - acc_x[i]
+    acc_t_left = (torque[0] + ext[0, 0]) * ext[2, 0]
+    acc_x_left = (force[0] + ext[1, 0]) * mas[0, M_INV_M]
+    for j in range(1, NMASS):
+        t_right = torque[j] if j < NSEG else 0.0
+        f_right = force[j] if j < NSEG else 0.0
+        acc_t = (t_right - torque[j - 1] + ext[0, j]) * ext[2, j]
+        acc_x = (f_right - force[j - 1] + ext[1, j]) * mas[j, M_INV_M]
+        ds[10 + 2 * j] = acc_t - acc_t_left
+        ds[11 + 2 * j] = acc_x - acc_x_left
+        acc_t_left = acc_t
+        acc_x_left = acc_x
+
+
+@jit
+def rhs(s, phi, omega, alpha, c, seg, mas, cyl, ds):
+    """Time derivative ds of state s at crank angle phi [rad], speed omega [rad/s], acceleration alpha
+    [rad/s^2]: the whole right-hand side in one call, for scipy's solvers and the tests."""
+    ext = np.empty((3, NMASS))
+    external_loads(math.cos(phi), math.sin(phi), omega, alpha, c, mas, cyl, ext)
+    state_rhs(s, c, seg, mas, ext, ds, np.empty(NSEG), np.empty(NSEG))
+
+
+@jit
+def rotate(cp, sp, delta):
+    """(cos, sin) of phi + delta from those of phi; a Taylor series for the small angles of one step."""
+    if abs(delta) > 0.05:
+        cd, sd = math.cos(delta), math.sin(delta)
+    else:
+        d2 = delta * delta
+        cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)))
+        sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))))
+    return cp * cd - sp * sd, sp * cd + cp * sd
 
 
 @jit
@@ -190,27 +227,27 @@ def bad_component(s, c):
 
 
 @jit
-def rk4_step(s, tau, h, phi0, om0, alpha, c, seg, mas, cyl, out, work, torque, force, acc_t, acc_x,
+def rk4_step(s, tau, h, phi0, om0, alpha, cp0, sp0, c, seg, mas, cyl, out, work, ext, torque, force,
              fix_i=-1, fix_sign=0.0):
     """One RK4 step of length h [s] from state s at time tau [s] after the start of the outer step, where the
-    crankshaft was at phi0 [rad], om0 [rad/s] with constant acceleration alpha [rad/s^2]. Result in out.
-    work: (4, 24) scratch; fix_i, fix_sign as in segment_loads."""
+    crankshaft was at phi0 [rad] (cos, sin = cp0, sp0), om0 [rad/s], constant acceleration alpha [rad/s^2].
+    Result in out. work: (4, 24) and ext: (3, 3, 7) scratch; fix_i, fix_sign as in segment_loads.
+    The loads do not depend on the state, so the two midpoint stages share one evaluation."""
     k1, k2, k3, tmp = work[0], work[1], work[2], work[3]
-    th = tau + 0.5 * h
-    te = tau + h
-    rhs(s, phi0 + om0 * tau + 0.5 * alpha * tau * tau, om0 + alpha * tau, alpha,
-        c, seg, mas, cyl, k1, torque, force, acc_t, acc_x, fix_i, fix_sign)
+    for n in range(3):
+        t = tau + 0.5 * n * h
+        cp, sp = rotate(cp0, sp0, om0 * t + 0.5 * alpha * t * t)
+        external_loads(cp, sp, om0 + alpha * t, alpha, c, mas, cyl, ext[n])
+    state_rhs(s, c, seg, mas, ext[0], k1, torque, force, fix_i, fix_sign)
     for k in range(NSTATE):
         tmp[k] = s[k] + 0.5 * h * k1[k]
-    phi_h = phi0 + om0 * th + 0.5 * alpha * th * th
-    rhs(tmp, phi_h, om0 + alpha * th, alpha, c, seg, mas, cyl, k2, torque, force, acc_t, acc_x, fix_i, fix_sign)
+    state_rhs(tmp, c, seg, mas, ext[1], k2, torque, force, fix_i, fix_sign)
     for k in range(NSTATE):
         tmp[k] = s[k] + 0.5 * h * k2[k]
-    rhs(tmp, phi_h, om0 + alpha * th, alpha, c, seg, mas, cyl, k3, torque, force, acc_t, acc_x, fix_i, fix_sign)
+    state_rhs(tmp, c, seg, mas, ext[1], k3, torque, force, fix_i, fix_sign)
     for k in range(NSTATE):
         tmp[k] = s[k] + h * k3[k]
-    rhs(tmp, phi0 + om0 * te + 0.5 * alpha * te * te, om0 + alpha * te, alpha,
-        c, seg, mas, cyl, out, torque, force, acc_t, acc_x, fix_i, fix_sign)
+    state_rhs(tmp, c, seg, mas, ext[2], out, torque, force, fix_i, fix_sign)
     for k in range(NSTATE):
         out[k] = s[k] + h / 6.0 * (k1[k] + 2.0 * (k2[k] + k3[k]) + out[k])
 
@@ -262,12 +299,11 @@ def advance(s, kin, step, n_samples, decim, dt, c, seg, mas, cyl, out):
     Returns (rows written, index of the bad state component or -1).
     """
     work = np.empty((4, NSTATE))
+    ext = np.empty((3, 3, NMASS))
     cur = np.empty(NSTATE)
     trial = np.empty(NSTATE)
     torque = np.empty(NSEG)
     force = np.empty(NSEG)
-    acc_t = np.empty(NMASS)
-    acc_x = np.empty(NMASS)
     locate = c[C_EPS] == 0.0
     for row in range(n_samples):
         for _ in range(decim):
@@ -278,10 +314,12 @@ def advance(s, kin, step, n_samples, decim, dt, c, seg, mas, cyl, out):
                 alpha = diff / dt
             else:
                 alpha = math.copysign(kin[3], diff)
+            cp = math.cos(phi)
+            sp = math.sin(phi)
             tau = 0.0
             for split in range(MAX_SPLITS + 1):
                 h = dt - tau
-                rk4_step(s, tau, h, phi, omega, alpha, c, seg, mas, cyl, trial, work, torque, force, acc_t, acc_x)
+                rk4_step(s, tau, h, phi, omega, alpha, cp, sp, c, seg, mas, cyl, trial, work, ext, torque, force)
                 if not locate or split == MAX_SPLITS:
                     break
                 seg_i, x = first_crossing(s, trial, h)
@@ -290,14 +328,14 @@ def advance(s, kin, step, n_samples, decim, dt, c, seg, mas, cyl, out):
                 # The trial integrated across the jump of sgn and is only first-order accurate there; locate
                 # the crossing on the continuation of the old side instead, which is smooth.
                 old_sign = math.copysign(1.0, s[2 * seg_i])
-                rk4_step(s, tau, h, phi, omega, alpha, c, seg, mas, cyl, cur, work, torque, force, acc_t, acc_x,
+                rk4_step(s, tau, h, phi, omega, alpha, cp, sp, c, seg, mas, cyl, cur, work, ext, torque, force,
                          seg_i, old_sign)
                 seg_c, x_c = first_crossing(s, cur, h)
                 if seg_c == seg_i:
                     x = x_c
                 if x * h < 1e-6 * dt or x > 1.0 - 1e-6:
                     break
-                rk4_step(s, tau, x * h, phi, omega, alpha, c, seg, mas, cyl, cur, work, torque, force, acc_t, acc_x,
+                rk4_step(s, tau, x * h, phi, omega, alpha, cp, sp, c, seg, mas, cyl, cur, work, ext, torque, force,
                          seg_i, old_sign)
                 # Land on the far side of the crossing (the landing is within ~1e-9 h of it), so that the
                 # rest of the step sees the new sign of beta from its first stage on.

@@ -94,12 +94,10 @@ def compiled_rhs(params, rpm):
 
     model = Model(params)
     omega = rpm * RPM_TO_RAD_S
-    scratch = (np.empty(6), np.empty(6), np.empty(7), np.empty(7))
-
     def f(t, s):
         ds = np.empty(24)
         K.rhs(np.ascontiguousarray(s), omega * t, omega, 0.0, model.coefficients, model.segments, model.masses,
-              model.cylinders, ds, *scratch)
+              model.cylinders, ds)
         return ds
 
     return f

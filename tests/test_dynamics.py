@@ -40,8 +40,7 @@ def test_kernel_matches_independent_numpy_rhs(overrides):
     for t in (0.0, 0.137, 1.91):
         s = rng.normal(size=24) * np.tile([1e-2, 1e-3], 12) * np.repeat([1.0, 30.0], 12)
         ds = np.empty(24)
-        K.rhs(s, omega * t, omega, 0.0, model.coefficients, model.segments, model.masses, model.cylinders, ds,
-              np.empty(6), np.empty(6), np.empty(7), np.empty(7))
+        K.rhs(s, omega * t, omega, 0.0, model.coefficients, model.segments, model.masses, model.cylinders, ds)
         ref = reference(t, s)
         assert np.max(np.abs(ds - ref)) <= 1e-12 * np.max(np.abs(ref))
 

@@ -100,8 +100,7 @@ def test_propeller_excitation_on_mass_1():
                                     "damping_ratio_axial=0"])
     model = Model(params)
     ds = np.empty(24)
-    K.rhs(np.zeros(24), 0.0, 11.0, 0.0, model.coefficients, model.segments, model.masses, model.cylinders, ds,
-          np.empty(6), np.empty(6), np.empty(7), np.empty(7))
+    K.rhs(np.zeros(24), 0.0, 11.0, 0.0, model.coefficients, model.segments, model.masses, model.cylinders, ds)
     # at rest, phi = 0: only mass 1 is loaded, M_m = -3218883 N m, P_m = 203800 + 132280 N
     assert ds[12] == pytest.approx(3218883 / 51116.565)        # beta_1'' = -theta_1''
     assert ds[13] == pytest.approx(-(203800 + 132280) / 25751)  # y_1'' = -x_1''

@@ -1,0 +1,7 @@
+"""``python -m shaft_ros.cli`` = ``shaft-ros``."""
+
+import sys
+
+from shaft_ros.cli import main
+
+sys.exit(main())

@@ -1,0 +1,54 @@
+"""The batch subcommands as a user runs them: a separate process, real files, one-line errors."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def shaft_ros(*args, check=True):
+    proc = subprocess.run([sys.executable, "-m", "shaft_ros.cli", *args], capture_output=True, text=True, timeout=120)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_params_json_is_the_resolved_set():
+    values = json.loads(shaft_ros("params", "--json", "--set", "damping_ratio_axial=0.03").stdout)
+    assert values["damping_ratio_axial"] == 0.03
+    assert values["preset"] == "default" and len(values["k_c"]) == 6 and values["time_step"] == 1e-4
+
+
+def test_modes_prints_frequency_tables():
+    out = shaft_ros("modes", "--rpm-min", "60", "--rpm-max", "130").stdout
+    assert "| 1    | 4.80" in out and "| 1    | 10.74" in out and "critical speeds from 60 to 130" in out
+
+
+def test_simulate_csv_rows_and_units(tmp_path):
+    path = tmp_path / "run.csv"
+    shaft_ros("simulate", "--rpm", "105", "--duration", "0.5", "--sample-rate", "2000", "--csv", str(path))
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    assert rows[0][:3] == ["time [s]", "crank_angle [rad]", "rpm [rev/min]"]
+    assert rows[0][3] == "beta_1 [rad]" and rows[0][-1] == "y_6 [m]" and len(rows[0]) == 15
+    data = np.array(rows[1:], float)
+    assert len(data) == 1000
+    assert np.allclose(np.diff(data[:, 0]), 5e-4) and np.allclose(data[:, 2], 105.0)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["params", "--preset", "paper"], "broken in segments 1, 6"),
+    (["params", "--set", "mass=[1,2]"], "mass: needs a list of 7 numbers"),
+    (["simulate", "--duration", "-1"], "--duration must be positive"),
+    (["simulate", "--sample-rate", "3000", "--duration", "1"], "sample_rate: 3000 Hz"),
+    (["simulate", "--duration", "1", "--csv", "/nonexistent/dir/x.csv"], "cannot write /nonexistent/dir/x.csv"),
+    (["simulate", "--preset", "paper", "--allow-unstable", "--duration", "1"], "diverged at t = "),
+])
+def test_bad_input_gives_one_line(args, message):
+    proc = shaft_ros(*args, check=False)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
