@@ -87,6 +87,18 @@ class Stepper:
         self._kin = np.array([0.0, omega, omega, self.params.ramp_rate * RPM_TO_RAD_S])
         self.failure = None
 
+    def continued(self, params, initial_rpm=None):
+        """A Stepper with new ``params`` that continues this run: same state, time, crank angle, speed and set
+        point; the ramp rate and everything else come from ``params``. The time step cannot change mid-run."""
+        new = Stepper(params, self.sample_rate, self.initial_rpm if initial_rpm is None else initial_rpm)
+        if new.params.time_step != self.params.time_step:
+            raise ParameterError("time_step: cannot change during a run (the sample grid depends on it)")
+        new.state[:] = self.state
+        new._step[:] = self._step
+        new._kin[:3] = self._kin[:3]
+        new.failure = self.failure
+        return new
+
     def set_speed(self, rpm):
         """New speed set point [rev/min]; the speed ramps to it at ``ramp_rate``. Raises ParameterError if out of range."""
         self._kin[2] = self._checked_rpm(rpm, "speed set point") * RPM_TO_RAD_S

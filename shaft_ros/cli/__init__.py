@@ -18,6 +18,10 @@ COMMANDS = {
     "spectrum": ("shaft_ros.cli.spectrum", "order spectra of a recorded run: peak table, JSON, CSV, paper panels"),
     "waterfall": ("shaft_ros.cli.waterfall", "order-rpm waterfall of a speed sweep with Campbell lines"),
     "analyze": ("shaft_ros.cli.analyze", "live (or bag) rolling order spectra and order-limit diagnostics"),
+    "record": ("shaft_ros.cli.record", "record topics into a rosbag2 MCAP bag"),
+    "play": ("shaft_ros.cli.play", "publish a bag's messages with their recorded QoS and timing"),
+    "bag": ("shaft_ros.cli.bag", "bag info and bag recover"),
+    "cases": ("shaft_ros.cli.cases", "regenerate the paper's Section 4 cases: five bags, spectra, PNGs and a report"),
     "bench": ("shaft_ros.cli.bench", "benchmarks: stepping kernel, node, recorder, spectrum"),
 }
 

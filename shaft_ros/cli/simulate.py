@@ -44,9 +44,10 @@ def run(args):
         writer.writerow(CSV_HEADER)
         sinks.append(lambda s: writer.writerows(_csv_rows(s).tolist()))
     if args.out:
-        from shaft_ros.bag.samples import SampleBag
+        from shaft_ros.bag.samples import SampleRecording
 
-        bag = SampleBag(args.out, params, sample_rate=args.sample_rate)
+        bag = SampleRecording(args.out, params, args.sample_rate, initial_rpm=args.rpm, ramp_to=args.ramp_to,
+                              duration_s=args.duration)
         sinks.append(bag.write_samples)
     error = None
     peak = 0.0

@@ -1,0 +1,134 @@
+"""The ``shaft_analysis`` node: rolling order spectra on ``shaft/order_spectrum/...`` and order limits on ``/diagnostics``.
+
+Live, it subscribes to the vibration topics as serialized bytes (``raw=True``): decoding 3 000 messages/s
+in batches costs a fraction of rclpy's per-message deserialization. Over a bag, it feeds the recorded bytes
+to the same :class:`~shaft_ros.analysis.monitor.OrderMonitor` and publishes the same topics.
+"""
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from shaft_ros.analysis import AnalysisError
+from shaft_ros.analysis.monitor import OrderMonitor, on_order_grid, parse_limit
+from shaft_ros.interfaces import TOPIC_CRANK, TOPIC_DIAGNOSTICS, TOPIC_LONGITUDINAL, TOPIC_TORSIONAL
+
+SPECTRUM_PREFIX = "shaft/order_spectrum"
+ORDER_AXIS_TOPIC = SPECTRUM_PREFIX + "/orders"
+LEVEL_BYTES = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
+
+PARAMETERS = {
+    "window_s": (10.0, "length of the analysed window [s]; order resolution is 1 / revolutions in it"),
+    "update_hz": (1.0, "spectra and diagnostics published per second [Hz] (of recorded time in --bag mode)"),
+    "window": ("hann", "FFT window: hann, flattop or rect"),
+    "max_order": (25.0, "highest engine order published"),
+    "order_step": (0.1, "order spacing of the published arrays: element i is order i * order_step"),
+    "sample_rate_hz": (1000.0, "rate of the vibration topics [Hz]; sizes the buffers"),
+}
+LIMITS_DOC = "per-order amplitude limits 'QUANTITY:ORDER:WARN:ERROR', e.g. 'longitudinal:6:2e-5:5e-5' (unit of the topic)"
+
+
+def spectrum_topic(quantity, channel):
+    return f"{SPECTRUM_PREFIX}/{quantity}/{channel}"
+
+
+class AnalysisNode(Node):
+    """Publishes rolling order spectra and order-limit diagnostics. With ``live`` it subscribes and runs on a timer;
+    otherwise the caller feeds it (:meth:`feed`) and calls :meth:`publish_update`."""
+
+    def __init__(self, live=True, **kwargs):
+        super().__init__("shaft_analysis", **kwargs)
+        for name, (default, doc) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=doc, read_only=True))
+        self.declare_parameter("order_limits", [""], ParameterDescriptor(
+            description=LIMITS_DOC, type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True))
+        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        limits = [parse_limit(s) for s in self.get_parameter("order_limits").value if s]
+        if not p["window_s"] > 0 or not p["update_hz"] > 0 or not 0 < p["order_step"] < p["max_order"]:
+            raise AnalysisError("need window_s > 0, update_hz > 0 and 0 < order_step < max_order")
+        self.period_s = 1.0 / p["update_hz"]
+        self.order_step, self.max_order = p["order_step"], p["max_order"]
+        self.monitor = OrderMonitor(p["window_s"], p["sample_rate_hz"], p["window"], limits)
+        self.updates = 0
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._spectrum_pubs = {}
+        self._diagnostics = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
+        axis = self.create_publisher(Float64MultiArray, ORDER_AXIS_TOPIC, latched)
+        axis.publish(self._array(np.arange(int(round(self.max_order / self.order_step)) + 1) * self.order_step))
+        if live:
+            # Best effort takes data from reliable and best-effort publishers alike; 2 s of depth rides out hiccups.
+            qos = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
+            for topic in (TOPIC_TORSIONAL, TOPIC_LONGITUDINAL, TOPIC_CRANK):
+                self.create_subscription(JointState, topic, self._receiver("/" + topic), qos, raw=True)
+            self.create_timer(self.period_s, self.publish_update)
+
+    def _receiver(self, topic):
+        return lambda data: self.monitor.add(topic, data)
+
+    def feed(self, topic, data):
+        """Queue one serialized JointState of ``topic`` (absolute name) for the next update."""
+        self.monitor.add(topic, data)
+
+    def _array(self, values):
+        dim = MultiArrayDimension(label=f"order x {self.order_step:g}", size=len(values), stride=len(values))
+        msg = Float64MultiArray(data=values.tolist())
+        msg.layout.dim = [dim]
+        return msg
+
+    def publish_update(self):
+        """Analyse the buffered window and publish every channel's spectrum and one DiagnosticArray."""
+        results = self.monitor.update()
+        if not results:
+            return
+        stamp_ns = self.monitor.latest_stamp_ns()
+        diag = DiagnosticArray()
+        diag.header.stamp.sec, diag.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        for r in results:
+            status = DiagnosticStatus(level=LEVEL_BYTES[r.level], hardware_id="shaft_ros",
+                                      name=f"shaft_analysis: {r.quantity} {r.channel}".rstrip(), message=r.message)
+            if r.spectrum is not None:
+                topic = spectrum_topic(r.quantity, r.channel)
+                if topic not in self._spectrum_pubs:
+                    self._spectrum_pubs[topic] = self.create_publisher(Float64MultiArray, topic, 10)
+                self._spectrum_pubs[topic].publish(self._array(on_order_grid(r.spectrum, self.order_step, self.max_order)))
+                status.values = [KeyValue(key="rpm", value=f"{r.spectrum.hz_per_order * 60:.3f}"),
+                                 KeyValue(key="method", value=r.spectrum.method)] + [
+                    KeyValue(key=f"order {o:g} [{r.spectrum.unit}]", value=f"{peak.amplitude:.6g}") for o, peak in r.orders.items()]
+            diag.status.append(status)
+        self._diagnostics.publish(diag)
+        self.updates += 1
+
+
+def replay_bag(node, path, rate=0.0):
+    """Feed the bag at ``path`` through ``node``, publishing an update per ``node.period_s`` of recorded time.
+
+    ``rate`` 0 runs as fast as possible; 1 follows the recording's pace. Returns the number of updates.
+    """
+    from shaft_ros.bag.reader import BagReader
+    from shaft_ros.progress import Progress
+
+    topics = [t for t in ("/" + TOPIC_TORSIONAL, "/" + TOPIC_LONGITUDINAL, "/" + TOPIC_CRANK)]
+    with BagReader(path) as bag:
+        present = [t for t in topics if t in bag.topics]
+        if "/" + TOPIC_CRANK not in present or len(present) < 2:
+            raise AnalysisError(f"{path} lacks {', '.join(sorted(set(topics) - set(present)))}: nothing to analyse in engine orders")
+        next_ns = wall0 = None
+        with Progress(sum(bag.topics[t].count for t in present), "analysing bag", unit=" msgs") as bar:
+            for done, msg in enumerate(bag.messages(topics=present), 1):
+                if next_ns is None:
+                    next_ns, t0, wall0 = msg.log_time_ns + int(node.period_s * 1e9), msg.log_time_ns, time.monotonic()
+                if msg.log_time_ns >= next_ns:
+                    if rate > 0:
+                        time.sleep(max(0.0, (msg.log_time_ns - t0) * 1e-9 / rate - (time.monotonic() - wall0)))
+                    node.publish_update()
+                    next_ns += int(node.period_s * 1e9)
+                    bar.update(done)
+                node.feed(msg.topic, msg.data)
+        node.publish_update()
+    return node.updates

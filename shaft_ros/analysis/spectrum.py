@@ -1,0 +1,120 @@
+"""Single-sided amplitude spectra with window amplitude correction, on a time or a crank-angle grid.
+
+The amplitude of a bin is the peak amplitude of a sinusoid centred on that bin, in the unit of the
+signal: a window's coherent gain is divided out, so ``A cos(2 pi f t)`` reads ``A`` at ``f``
+whichever window is used.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+
+from shaft_ros.analysis import AnalysisError
+
+WINDOWS = {"hann": "hann", "flattop": "flattop", "rect": "boxcar"}
+
+
+def window(name, n):
+    """Periodic (DFT-even) window of ``n`` samples: ``"hann"``, ``"flattop"`` or ``"rect"``."""
+    if name not in WINDOWS:
+        raise AnalysisError(f"unknown window {name!r}; choose one of {', '.join(WINDOWS)}")
+    return scipy.signal.get_window(WINDOWS[name], n, fftbins=True)
+
+
+def coherent_gain(w):
+    """Mean of the window: the factor by which it scales a bin-centred sinusoid."""
+    return float(np.mean(w))
+
+
+def check_signal(x, what="signal", min_samples=2):
+    """Return ``x`` as a finite float array (..., n), or raise AnalysisError saying why it cannot be analysed."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 0:
+        raise AnalysisError(f"{what} must be an array of samples, got a scalar")
+    if x.shape[-1] < min_samples:
+        raise AnalysisError(f"{what} has {x.shape[-1]} samples; at least {min_samples} are needed")
+    bad = ~np.isfinite(x)
+    if bad.all():
+        raise AnalysisError(f"{what} is entirely NaN or infinite")
+    if bad.any():
+        raise AnalysisError(f"{what} has {int(bad.sum())} non-finite samples (first at flat index {int(np.argmax(bad))})")
+    return x
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """Amplitude spectrum of one channel.
+
+    ``orders``: bin centres in engine order (cycles per crank revolution); ``amplitude``: peak
+    amplitude per bin in ``unit``; ``hz_per_order``: mean shaft rotation rate [Hz], so that
+    ``orders * hz_per_order`` is the frequency axis [Hz]; ``mean``: the removed mean in ``unit``;
+    ``window``: the window name; ``method``: ``"fft"`` (time grid) or ``"order-tracking"`` (angle grid).
+    """
+
+    orders: np.ndarray
+    amplitude: np.ndarray
+    hz_per_order: float
+    mean: float
+    window: str
+    method: str
+    unit: str = ""
+
+    @property
+    def frequency_hz(self):
+        return self.orders * self.hz_per_order
+
+    @property
+    def order_step(self):
+        return float(self.orders[1] - self.orders[0])
+
+
+def amplitude_spectrum(x, samples_per_cycle, window_name="hann"):
+    """Single-sided amplitude spectrum along the last axis of ``x`` (..., n), sampled ``samples_per_cycle`` times per unit of the axis.
+
+    With ``samples_per_cycle`` = sample rate [Hz] the axis is frequency [Hz]; with samples per crank
+    revolution it is engine order. The mean is removed first (a static twist would otherwise leak
+    into the lowest orders) and returned. Returns ``(axis, amplitude, mean)``: ``axis`` (n//2+1,),
+    ``amplitude`` (..., n//2+1) in the unit of ``x``, ``mean`` (...) in the unit of ``x``.
+    """
+    x = check_signal(x, min_samples=4)
+    n = x.shape[-1]
+    mean = np.mean(x, axis=-1)
+    # Relative test: a constant plus rounding noise is still constant.
+    scale = np.max(np.abs(x), axis=-1)
+    if np.any(np.ptp(x, axis=-1) <= 1e-12 * scale):
+        raise AnalysisError(f"signal is constant ({float(np.ravel(mean)[0]):.6g}); it has no spectrum")
+    w = window(window_name, n)
+    amplitude = np.abs(np.fft.rfft((x - mean[..., None]) * w, axis=-1)) * (2.0 / (n * coherent_gain(w)))
+    amplitude[..., 0] /= 2.0
+    if n % 2 == 0:
+        amplitude[..., -1] /= 2.0
+    return np.fft.rfftfreq(n, d=1.0 / samples_per_cycle), amplitude, mean
+
+
+def time_order_spectrum(x, sample_rate_hz, shaft_hz, window_name="hann", whole_revolutions=True):
+    """Order spectrum of ``x`` sampled at ``sample_rate_hz`` [Hz] while the shaft turns at a steady ``shaft_hz`` [Hz].
+
+    With ``whole_revolutions`` the record is cut to an integer number of revolutions so integer
+    orders fall on bin centres. Returns a :class:`Spectrum` with ``method="fft"``.
+    """
+    x = check_signal(x)
+    if not shaft_hz > 0:
+        raise AnalysisError(f"shaft speed must be positive, got {shaft_hz} Hz")
+    revolutions = x.size / sample_rate_hz * shaft_hz
+    if revolutions < 1.0:
+        raise AnalysisError(f"the record covers {revolutions:.3g} revolutions; at least one is needed for an order spectrum")
+    if whole_revolutions:
+        x = x[: int(round(np.floor(revolutions) * sample_rate_hz / shaft_hz))]
+    freqs, amplitude, mean = amplitude_spectrum(x, sample_rate_hz, window_name)
+    return Spectrum(freqs / shaft_hz, amplitude, float(shaft_hz), float(mean), window_name, "fft")
+
+
+def angle_order_spectrum(x_theta, samples_per_rev, shaft_hz, window_name="hann"):
+    """Order spectrum of ``x_theta`` sampled on a uniform crank-angle grid, ``samples_per_rev`` per revolution.
+
+    ``shaft_hz`` [Hz] is the mean rotation rate, used only for the Hz axis. The caller provides a
+    whole number of revolutions. Returns a :class:`Spectrum` with ``method="order-tracking"``.
+    """
+    orders, amplitude, mean = amplitude_spectrum(x_theta, samples_per_rev, window_name)
+    return Spectrum(orders, amplitude, float(shaft_hz), float(mean), window_name, "order-tracking")

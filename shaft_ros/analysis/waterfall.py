@@ -1,0 +1,50 @@
+"""Order-rpm maps of speed sweeps, and the Campbell lines of natural frequencies on them.
+
+Critical speeds come from :func:`shaft_ros.modes.modal_analysis`.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shaft_ros.analysis import AnalysisError
+from shaft_ros.analysis.order_tracking import resample_to_angle
+from shaft_ros.analysis.spectrum import amplitude_spectrum
+
+
+@dataclass(frozen=True)
+class Waterfall:
+    """``rpm`` (b,) mean speed of each block [rev/min]; ``orders`` (m,); ``amplitude`` (b, m) in ``unit``."""
+
+    rpm: np.ndarray
+    orders: np.ndarray
+    amplitude: np.ndarray
+    unit: str = ""
+
+
+def order_rpm_map(x, t0, sample_rate_hz, t_crank, crank_angle, block_revs=8, max_order=None, window_name="hann", samples_per_rev=None, unit=""):
+    """Order spectra of consecutive blocks of ``block_revs`` revolutions of ``x`` (n,) through a speed sweep.
+
+    ``x`` is uniform in time from ``t0`` [s] at ``sample_rate_hz`` [Hz]; ``t_crank`` [s] and ``crank_angle``
+    [rad] give the shaft position. Order tracking keeps each block's orders sharp while the speed moves;
+    the order resolution is 1 / ``block_revs``; orders above ``max_order`` are dropped. Returns a :class:`Waterfall` sorted by rpm.
+    """
+    if block_revs < 1:
+        raise AnalysisError(f"block length must be at least one revolution, got {block_revs}")
+    signal = resample_to_angle(x, t0, sample_rate_hz, t_crank, crank_angle, samples_per_rev)
+    blocks = signal.revolutions // block_revs
+    if blocks < 1:
+        raise AnalysisError(f"the record covers {signal.revolutions} revolutions; one block needs {block_revs}")
+    n = block_revs * signal.samples_per_rev
+    orders, amplitude, _ = amplitude_spectrum(signal.x[: blocks * n].reshape(blocks, n), signal.samples_per_rev, window_name)
+    t = signal.t[: blocks * n].reshape(blocks, n)
+    rpm = 60.0 * (n - 1) / signal.samples_per_rev / (t[:, -1] - t[:, 0])
+    keep = slice(None) if max_order is None else orders <= max_order
+    by_speed = np.argsort(rpm)
+    return Waterfall(rpm[by_speed], orders[keep], amplitude[by_speed][:, keep], unit)
+
+
+def campbell_orders(natural_hz, rpm):
+    """Engine order (m, r) at which each natural frequency ``natural_hz`` (m,) [Hz] appears at each speed ``rpm`` (r,) [rev/min]."""
+    return np.asarray(natural_hz, dtype=float)[:, None] * 60.0 / np.asarray(rpm, dtype=float)[None, :]
+

@@ -1,0 +1,355 @@
+"""BagReader: messages, topics and metadata of a rosbag2 MCAP bag (directory or single ``.mcap``).
+
+A file with a valid summary is read through its index; a truncated or damaged one is scanned record by
+record up to the damage, and ``problems`` says what was lost. Times are integer nanoseconds.
+"""
+
+import heapq
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from mcap.data_stream import ReadDataStream
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+
+from shaft_ros.bag import metadata, qos
+from shaft_ros.bag.errors import BagError
+
+MAGIC = b"\x89MCAP0\r\n"
+PROFILE = "ros2"
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    name: str
+    type: str  # pkg/msg/Type
+    count: int
+    qos_profiles: list  # rosbag2 profile dicts, see shaft_ros.bag.qos
+    definition: str = ""  # ros2msg schema text as stored in the file
+    type_hash: str = ""  # RIHS01_...
+
+
+@dataclass(frozen=True, slots=True)
+class BagMessage:
+    topic: str
+    data: bytes  # CDR, as recorded
+    log_time_ns: int  # receive time
+    publish_time_ns: int  # send time
+
+
+def _reason(exc):
+    """A damaged file can fail in any decoder (struct, zstd, lz4, utf-8); one line of why, for the report."""
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+@dataclass
+class _Chunk:
+    start_ns: int
+    end_ns: int
+    channel_ids: frozenset
+    offset: int  # of the chunk record, or -1 when only a sequential scan can reach it
+
+
+class McapFile:
+    """One ``.mcap`` file of a bag: schemas, channels, per-channel counts, chunks, metadata, problems."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.problems = []
+        self.schemas, self.channels, self.counts, self.records, self.chunks = {}, {}, {}, {}, []
+        try:
+            self.size = self.path.stat().st_size
+            self._stream = open(self.path, "rb")
+        except OSError as exc:
+            raise BagError(f"{self.path}: cannot open ({exc.strerror})") from None
+        try:
+            self._check_header()
+            self.indexed = self._read_summary()
+            if not self.indexed:
+                self._scan()
+        except BaseException:
+            self._stream.close()
+            raise
+
+    def close(self):
+        self._stream.close()
+
+    # -- opening ------------------------------------------------------------------------------------
+
+    def _check_header(self):
+        head = self._stream.read(len(MAGIC))
+        if not head:
+            raise BagError(f"{self.path}: empty file")
+        if head != MAGIC[: len(head)]:
+            raise BagError(f"{self.path}: not an MCAP file (bad magic bytes)")
+        self._stream.seek(0)
+        try:
+            header = next(StreamReader(self._stream, record_size_limit=self.size).records)
+        except Exception as exc:  # noqa: BLE001 - see _reason
+            raise BagError(f"{self.path}: truncated or damaged before the end of the MCAP header ({_reason(exc)})") from None
+        if not isinstance(header, Header):
+            raise BagError(f"{self.path}: damaged, first record is not an MCAP header")
+        if header.profile != PROFILE:
+            raise BagError(f"{self.path}: MCAP profile is {header.profile!r}, expected {PROFILE!r} (not a ROS 2 bag)")
+        self.library = header.library
+
+    def _read_summary(self):
+        """Load channels, counts, chunk index and metadata from the summary; False if it is absent or bad."""
+        self._stream.seek(0)
+        try:
+            reader = SeekingReader(self._stream, record_size_limit=self.size)
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                return False
+            if summary.statistics.message_count and not summary.chunk_indexes:
+                return False  # unchunked messages: only a scan can find them
+            records = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        except Exception:  # noqa: BLE001 - a bad footer or summary just means "scan instead"
+            return False
+        self.schemas, self.channels = dict(summary.schemas), dict(summary.channels)
+        self.counts = dict(summary.statistics.channel_message_counts)
+        self.records = records
+        self.chunks = [
+            _Chunk(c.message_start_time, c.message_end_time, frozenset(c.message_index_offsets), c.chunk_start_offset)
+            for c in summary.chunk_indexes
+        ]
+        return True
+
+    def _scan(self):
+        """Read the file front to back, keeping every intact chunk; stop at the first framing damage."""
+        self._stream.seek(0)
+        read = 0
+        try:
+            for record in StreamReader(self._stream, emit_chunks=True, record_size_limit=self.size).records:
+                if isinstance(record, Chunk):
+                    self._scan_chunk(record)
+                else:
+                    self._note(record)
+                read = self._stream.tell()
+        except Exception as exc:  # noqa: BLE001 - see _reason
+            lost = f"bytes {read}-{self.size} lost" if read < self.size else "end of file reached"
+            self.problems.append(
+                f"{self.path}: truncated or damaged at byte {read} of {self.size} ({_reason(exc)}); no index; "
+                f"{sum(self.counts.values())} messages up to {self._last_s()} read, {lost}"
+            )
+
+    def _scan_chunk(self, chunk):
+        try:
+            records = breakup_chunk(chunk, validate_crc=True)
+        except Exception as exc:  # noqa: BLE001 - see _reason
+            self.problems.append(
+                f"{self.path}: chunk {len(self.chunks) + 1} ({chunk.message_start_time * 1e-9:.3f}-"
+                f"{chunk.message_end_time * 1e-9:.3f} s) is damaged ({_reason(exc)}); its messages are skipped"
+            )
+            self.chunks.append(None)  # keeps the sequential rescan in step
+            return
+        ids = set()
+        for record in records:
+            self._note(record)
+            if isinstance(record, Message):
+                ids.add(record.channel_id)
+        self.chunks.append(_Chunk(chunk.message_start_time, chunk.message_end_time, frozenset(ids), -1))
+
+    def _note(self, record):
+        if isinstance(record, Schema):
+            self.schemas[record.id] = record
+        elif isinstance(record, Channel):
+            self.channels[record.id] = record
+        elif isinstance(record, Message):
+            self.counts[record.channel_id] = self.counts.get(record.channel_id, 0) + 1
+        elif isinstance(record, Metadata):
+            self.records[record.name] = dict(record.metadata)
+
+    def _last_s(self):
+        good = [c for c in self.chunks if c]
+        if not good:
+            return "the start"
+        return f"{(max(c.end_ns for c in good) - min(c.start_ns for c in good)) * 1e-9:.3f} s after the start"
+
+    # -- contents -----------------------------------------------------------------------------------
+
+    @property
+    def start_ns(self):
+        good = [c.start_ns for c in self.chunks if c]
+        return min(good) if good else 0
+
+    @property
+    def end_ns(self):
+        good = [c.end_ns for c in self.chunks if c]
+        return max(good) if good else 0
+
+    def messages(self, channel_ids, start_ns, end_ns):
+        """``BagMessage`` in log-time order from the chunks that hold ``channel_ids`` in [start_ns, end_ns]."""
+        wanted = [
+            (i, c) for i, c in enumerate(self.chunks)
+            if c and c.channel_ids & channel_ids and c.end_ns >= start_ns and c.start_ns <= end_ns
+        ]
+        if self.indexed:
+            wanted.sort(key=lambda item: item[1].start_ns)
+        # A message may be yielded once every chunk that could hold an earlier one has been loaded:
+        # those are the chunks whose start is at or before it (suffix minimum over the load order).
+        later_start = [0] * (len(wanted) + 1)
+        later_start[-1] = float("inf")
+        for k in range(len(wanted) - 1, -1, -1):
+            later_start[k] = min(wanted[k][1].start_ns, later_start[k + 1])
+        loaded = self._chunk_records(wanted)
+        heap, k, seq = [], 0, 0
+        while k < len(wanted) or heap:
+            while k < len(wanted) and (not heap or later_start[k] <= heap[0][0]):
+                for m in next(loaded):
+                    if m.channel_id in channel_ids and start_ns <= m.log_time <= end_ns:
+                        heapq.heappush(heap, (m.log_time, seq, m))
+                        seq += 1
+                k += 1
+            if heap:
+                _, _, m = heapq.heappop(heap)
+                yield BagMessage(self.channels[m.channel_id].topic, m.data, m.log_time, m.publish_time)
+
+    def _chunk_records(self, wanted):
+        """For each wanted chunk, its Message records (empty if it turns out to be damaged)."""
+        if self.indexed:
+            for _, c in wanted:
+                yield self._read_indexed_chunk(c)
+            return
+        positions = {i for i, _ in wanted}
+        self._stream.seek(0)
+        index = -1
+        try:
+            for record in StreamReader(self._stream, emit_chunks=True, record_size_limit=self.size).records:
+                if not isinstance(record, Chunk):
+                    continue
+                index += 1
+                if index in positions:
+                    yield [r for r in breakup_chunk(record) if isinstance(r, Message)]
+        except Exception:  # noqa: BLE001 - the damage _scan already reported; nothing beyond it is wanted
+            pass
+
+    def _read_indexed_chunk(self, chunk):
+        try:
+            self._stream.seek(chunk.offset + 1 + 8)
+            record = Chunk.read(ReadDataStream(self._stream))
+            return [r for r in breakup_chunk(record, validate_crc=True) if isinstance(r, Message)]
+        except Exception as exc:  # noqa: BLE001 - see _reason
+            self.problems.append(
+                f"{self.path}: chunk at byte {chunk.offset} ({chunk.start_ns * 1e-9:.3f}-{chunk.end_ns * 1e-9:.3f} s) "
+                f"is damaged ({_reason(exc)}); its messages are skipped"
+            )
+            return []
+
+
+def _split_index(path):
+    match = re.search(r"_(\d+)\.mcap$", path.name)
+    return (int(match.group(1)) if match else -1, path.name)
+
+
+class BagReader:
+    """Read a bag directory (``metadata.yaml`` + ``*.mcap``) or a single ``.mcap`` file.
+
+    Raises ``BagError`` naming the file and the problem when nothing can be read. Damage that still
+    leaves data readable (truncation, a bad chunk) is listed in ``problems`` instead.
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self._problems = []
+        if not self.path.exists():
+            raise BagError(f"{self.path}: no such file or directory")
+        self.info = None  # metadata.yaml contents, if any
+        if self.path.is_dir():
+            self.info = metadata.read(self.path)
+            paths = self._listed_files() or sorted(self.path.glob("*.mcap"), key=_split_index)
+            if not paths:
+                raise BagError(f"{self.path}: no .mcap file in the bag directory")
+        else:
+            paths = [self.path]
+        self.files = []
+        try:
+            for p in paths:
+                self.files.append(McapFile(p))
+        except BaseException:
+            self.close()
+            raise
+
+    def _listed_files(self):
+        listed = [self.path / name for name in (self.info or {}).get("relative_file_paths") or []]
+        for p in listed:
+            if not p.exists():
+                self._problems.append(f"{p}: listed in metadata.yaml but missing")
+        return [p for p in listed if p.exists()]
+
+    @property
+    def problems(self):
+        """One line per loss found in the bag and its files; reading messages can add damaged chunks."""
+        return self._problems + [p for f in self.files for p in f.problems]
+
+    @property
+    def topics(self):
+        """Topic name -> TopicInfo, over all files."""
+        out = {}
+        for f in self.files:
+            for cid, ch in f.channels.items():
+                old = out.get(ch.topic)
+                count = f.counts.get(cid, 0) + (old.count if old else 0)
+                profiles = old.qos_profiles if old else qos.load(ch.metadata.get("offered_qos_profiles", ""))
+                found = f.schemas.get(ch.schema_id)
+                out[ch.topic] = TopicInfo(
+                    ch.topic, found.name if found else "", count, profiles,
+                    found.data.decode(errors="replace") if found else "", ch.metadata.get("topic_type_hash", ""),
+                )
+        return out
+
+    @property
+    def message_count(self):
+        return sum(sum(f.counts.values()) for f in self.files)
+
+    @property
+    def start_ns(self):
+        starts = [f.start_ns for f in self.files if f.counts]
+        return min(starts) if starts else 0
+
+    @property
+    def end_ns(self):
+        ends = [f.end_ns for f in self.files if f.counts]
+        return max(ends) if ends else 0
+
+    @property
+    def size_bytes(self):
+        return sum(f.size for f in self.files)
+
+    def metadata(self, name):
+        """The MCAP metadata record ``name`` (first file that has it) as ``dict[str, str]``, or None."""
+        for f in self.files:
+            if name in f.records:
+                return f.records[name]
+        return None
+
+    def messages(self, topics=None, start_ns=None, end_ns=None):
+        """Yield ``BagMessage`` in log-time order, optionally only ``topics`` and log times in [start_ns, end_ns]."""
+        lo = 0 if start_ns is None else start_ns
+        hi = float("inf") if end_ns is None else end_ns
+        streams = []
+        for f in self.files:
+            ids = frozenset(cid for cid, ch in f.channels.items() if topics is None or ch.topic in topics)
+            if ids:
+                streams.append(f.messages(ids, lo, hi))
+        return heapq.merge(*streams, key=lambda m: m.log_time_ns)
+
+    def verify(self):
+        """Decompress and CRC-check every indexed chunk, so ``problems`` also lists damage the index hides."""
+        for f in self.files:
+            if f.indexed:
+                for chunk in f.chunks:
+                    f._read_indexed_chunk(chunk)
+
+    def close(self):
+        for f in self.files:
+            f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

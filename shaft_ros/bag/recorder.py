@@ -1,0 +1,80 @@
+"""Recorder node: subscribes raw (CDR bytes, no deserialisation) to chosen or all topics and writes a bag.
+
+Types and offered QoS come from the ROS graph, polled so topics that appear later are picked up.
+log time = receive time, publish time = the publisher's source timestamp, both ns (system clock).
+"""
+
+from rclpy.node import Node
+
+from shaft_ros.bag import qos
+from shaft_ros.bag.errors import BagError
+from shaft_ros.bag.schema import message_class
+from shaft_ros.bag.writer import BagWriter
+
+NODE_NAME = "shaft_ros_recorder"
+DISCOVERY_PERIOD_S = 0.5
+# Idle flush check; the writer itself checks while messages flow.
+FLUSH_CHECK_S = 0.25
+
+
+class Recorder(Node):
+    """Record ``topics`` (fully qualified names) or, if None, every topic on the graph, into ``writer``."""
+
+    def __init__(self, writer: BagWriter, topics=None, *, node_name=NODE_NAME, **node_kwargs):
+        super().__init__(node_name, **node_kwargs)
+        self.writer = writer
+        self._wanted = None if topics is None else {self._qualify(t) for t in topics}
+        self._subscriptions_by_topic = {}
+        self.create_timer(DISCOVERY_PERIOD_S, self.discover)
+        self.create_timer(FLUSH_CHECK_S, writer.flush_if_due)
+        self.discover()
+
+    @staticmethod
+    def _qualify(topic):
+        return topic if topic.startswith("/") else "/" + topic
+
+    def discover(self):
+        """Subscribe to each wanted topic that has a publisher and is not recorded yet."""
+        for name, types in self.get_topic_names_and_types():
+            if name in self._subscriptions_by_topic or (self._wanted is not None and name not in self._wanted):
+                continue
+            publishers = self.get_publishers_info_by_topic(name)
+            if not publishers:
+                continue  # only subscribers so far: no offer to adapt to yet
+            if len(types) > 1:
+                self.get_logger().warning(f"{name} has several types {types}; recording {types[0]}")
+            try:
+                msg_type = message_class(types[0])
+            except BagError as exc:
+                self.get_logger().error(f"not recording {name}: {exc}")
+                self._subscriptions_by_topic[name] = None  # do not retry every discovery period
+                continue
+            self._subscribe(name, types[0], msg_type, [p.qos_profile for p in publishers])
+
+    def _subscribe(self, name, type_name, msg_type, offers):
+        self.writer.add_topic(name, type_name, offers)
+        write = self.writer.write
+        holder = {}
+
+        def on_message(data, info):
+            write(name, data, info["received_timestamp"], info["source_timestamp"])
+            # One executor wake-up per message costs ~200 us in rclpy; taking everything queued
+            # here lets one wake-up serve a whole burst, which is what makes 20 000 msgs/s possible.
+            sub = holder["sub"]
+            take = sub.handle.take_message
+            while True:
+                with sub.handle:
+                    taken = take(sub.msg_type, True)
+                if taken is None:
+                    return
+                write(name, taken[0], taken[1]["received_timestamp"], taken[1]["source_timestamp"])
+
+        holder["sub"] = self.create_subscription(
+            msg_type, name, on_message, qos.request_for_offers(offers), raw=True
+        )
+        self._subscriptions_by_topic[name] = holder["sub"]
+        self.get_logger().info(f"recording {name} [{type_name}]")
+
+    @property
+    def recorded_topics(self):
+        return sorted(name for name, sub in self._subscriptions_by_topic.items() if sub)

@@ -1,0 +1,167 @@
+"""``shaft-ros bench --record``: recorder throughput without loss, writer throughput, replay rate, bag size.
+
+The recorder runs as its own process (``shaft-ros record``); this process publishes JointState at a paced
+rate on a reliable topic and counts what reached the file.
+"""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from shaft_ros.benchmarks.table import format_table
+
+TOPIC = "/bench/joint_states"
+JOINT_STATE = "sensor_msgs/msg/JointState"
+
+
+def _joint_state(i, joints=6):
+    from sensor_msgs.msg import JointState
+
+    m = JointState()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(i * 1_000_000, 1_000_000_000)
+    m.name = [f"segment{k}" for k in range(joints)]
+    # Slowly varying values compress like simulated shaft states do, not like constants or noise.
+    m.position = [1e-4 * math.sin(0.01 * i + k) for k in range(joints)]
+    m.velocity = [1e-2 * math.cos(0.01 * i + k) for k in range(joints)]
+    m.effort = [1e5 * math.sin(0.003 * i + k) for k in range(joints)]
+    return m
+
+
+def _serialized(n, joints=6):
+    from rclpy.serialization import serialize_message
+
+    return [serialize_message(_joint_state(i, joints)) for i in range(n)]
+
+
+def _wait(predicate, timeout_s=20.0):
+    end = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > end:
+            raise RuntimeError("benchmark: recorder did not subscribe in time")
+        time.sleep(0.05)
+
+
+def recorder_throughput(work, n, rate_hz):
+    """Publish ``n`` messages at ``rate_hz`` to a recorder process; (messages recorded, recorded rate, MB/s)."""
+    import rclpy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from shaft_ros.bag.reader import BagReader
+
+    data = _serialized(min(n, 5000))
+    out = Path(work) / "recorded"
+    recorder = subprocess.Popen([sys.executable, "-m", "shaft_ros.cli", "record", "-o", str(out), "--topics", TOPIC],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("bench_record_publisher", context=context)
+    # keep-all: a publisher that cannot overwrite makes any shortfall the recorder's loss, not ours.
+    pub = node.create_publisher(JointState, TOPIC, QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
+                                                              reliability=ReliabilityPolicy.RELIABLE))
+    try:
+        _wait(lambda: pub.get_subscription_count() > 0)
+        time.sleep(0.5)
+        start = time.perf_counter()
+        for i in range(n):
+            pub.publish(data[i % len(data)])
+            due = start + (i + 1) / rate_hz
+            while time.perf_counter() < due:
+                pass
+        time.sleep(1.0)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        recorder.wait(30)
+        node.destroy_node()
+        context.try_shutdown()
+    with BagReader(out) as r:
+        span = (r.end_ns - r.start_ns) * 1e-9
+        count = r.message_count
+        size = sum(len(m.data) for m in r.messages())
+    return count, count / span if span else float("nan"), size / span / 1e6 if span else float("nan")
+
+
+def writer_throughput(work, n):
+    """BagWriter alone, zstd: (messages/s, MB/s of message data)."""
+    from shaft_ros.bag.writer import BagWriter
+
+    data = _serialized(min(n, 5000))
+    start = time.perf_counter()
+    with BagWriter(Path(work) / "writer") as w:
+        w.add_topic(TOPIC, JOINT_STATE)
+        for i in range(n):
+            d = data[i % len(data)]
+            w.write(TOPIC, d, i * 50_000, i * 50_000)
+    elapsed = time.perf_counter() - start
+    return n / elapsed, n * len(data[0]) / elapsed / 1e6, Path(work) / "writer"
+
+
+def play_rate(bag):
+    """Player at --rate 0 (as fast as possible), in this process: messages/s."""
+    import rclpy
+
+    from shaft_ros.bag.player import Player
+    from shaft_ros.bag.reader import BagReader
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        with BagReader(bag) as reader:
+            player = Player(reader, rate=0, node_name="bench_player", context=context)
+            start = time.perf_counter()
+            player.play()
+            elapsed = time.perf_counter() - start
+            player.destroy_node()
+            return player.published / elapsed
+    finally:
+        context.try_shutdown()
+
+
+def bytes_per_hour(work, seconds):
+    """zstd bag size of the node's default output (1 kHz: torsional, longitudinal, crank, rpm), per hour."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+
+    from shaft_ros import interfaces
+    from shaft_ros.bag.writer import BagWriter
+
+    topics = {interfaces.TOPIC_TORSIONAL: 6, interfaces.TOPIC_LONGITUDINAL: 6, interfaces.TOPIC_CRANK: 1}
+    path = Path(work) / "hour"
+    with BagWriter(path) as w:
+        for name in topics:
+            w.add_topic(name, JOINT_STATE)
+        w.add_topic(interfaces.TOPIC_RPM, interfaces.TYPE_FLOAT64)
+        for i in range(int(seconds * 1000)):
+            t = i * 1_000_000
+            for name, joints in topics.items():
+                w.write(name, serialize_message(_joint_state(i, joints)), t, t)
+            w.write(interfaces.TOPIC_RPM, serialize_message(Float64(data=100 + math.sin(i * 1e-3))), t, t)
+    size = sum(f.stat().st_size for f in path.glob("*.mcap"))
+    return size * 3600 / seconds
+
+
+def run(args):
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
+    quick = getattr(args, "quick", False)
+    n, rate = (40_000, 20_000) if quick else (200_000, 25_000)
+    with tempfile.TemporaryDirectory(prefix="shaft_bench_") as work:
+        recorded, rec_rate, rec_mb = recorder_throughput(work, n, rate)
+        w_rate, w_mb, bag = writer_throughput(work, n)
+        p_rate = play_rate(bag)
+        per_hour = bytes_per_hour(work, 2 if quick else 10)
+    rows = [
+        ("recorder process, zstd, JointState (6 joints) offered at", f"{rate} msgs/s", f"{n} sent"),
+        ("recorder: messages recorded / lost", f"{recorded} / {n - recorded}", "zero loss" if recorded == n else "LOSS"),
+        ("recorder: recorded rate", f"{rec_rate:,.0f} msgs/s", f"{rec_mb:.2f} MB/s"),
+        ("BagWriter alone, zstd", f"{w_rate:,.0f} msgs/s", f"{w_mb:.1f} MB/s"),
+        ("play --rate 0 (max), raw publish", f"{p_rate:,.0f} msgs/s", ""),
+        ("bag size of default node output (1 kHz, 4 topics), zstd", f"{per_hour / 1e6:,.0f} MB/h", ""),
+    ]
+    print(format_table(("measure", "value", "note"), rows))
+    return 0 if recorded == n else 1

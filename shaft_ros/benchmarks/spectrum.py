@@ -1,0 +1,143 @@
+"""``shaft-ros bench --spectrum``: offline spectra of an hour of 12 channels, a sweep's waterfall, the live node's CPU share."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from shaft_ros.benchmarks.table import format_table
+
+FS = 1000.0
+CHANNELS = 12
+
+
+def _timed(fn):
+    start = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - start, out
+
+
+def _harmonics(t, theta):
+    """Twelve channels of engine orders plus a fixed-frequency mode, like a recorded run."""
+    return [1e-4 * np.cos(6 * theta + c) + 3e-5 * np.cos(13 * theta) + 1e-5 * np.cos(2 * np.pi * 21.3 * t) for c in range(CHANNELS)]
+
+
+def offline_rows(hours):
+    from shaft_ros.analysis.order_tracking import order_tracked_spectra
+    from shaft_ros.analysis.peaks import find_peaks
+    from shaft_ros.analysis.spectrum import time_order_spectrum
+
+    t = np.arange(int(hours * 3600 * FS)) / FS
+    rev_hz = 105.0 / 60.0
+    steady = _harmonics(t, 2 * np.pi * rev_hz * t)
+    fft_s, _ = _timed(lambda: [find_peaks(time_order_spectrum(x, FS, rev_hz), max_order=25) for x in steady])
+    del steady
+    # A slow 100 -> 110 rpm drift: the case that needs order tracking.
+    theta = 2 * np.pi * np.cumsum(np.linspace(100.0, 110.0, t.size) / 60.0) / FS
+    drifting = np.array(_harmonics(t, theta))
+    track_s, _ = _timed(lambda: [find_peaks(s, max_order=25) for s in order_tracked_spectra(drifting, 0.0, FS, t, theta)])
+    label = f"{hours * 60:g} min x {CHANNELS} channels at 1 kHz"
+    return [
+        [f"spectra + peaks, steady speed (FFT), {label}", f"{fft_s:.2f} s", "< 10 s"],
+        [f"spectra + peaks, varying speed (order tracking), {label}", f"{track_s:.2f} s", "< 10 s"],
+    ]
+
+
+def decode_row(hours):
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from shaft_ros.analysis.cdr_columns import decode_joint_states
+    from shaft_ros.interfaces import SEGMENT_NAMES
+
+    msg = JointState(name=list(SEGMENT_NAMES), position=[0.1] * 6, velocity=[0.2] * 6, effort=[0.3] * 6)
+    batch = [serialize_message(msg)] * 100_000
+    seconds, _ = _timed(lambda: decode_joint_states(batch))
+    # An hour: two vibration topics and the crank, 3 600 000 messages each.
+    hour_s = seconds / len(batch) * 3 * 3600 * FS * hours
+    return [f"decode JointState CDR ({len(batch) / seconds / 1e6:.1f} M msg/s), 3 topics x {hours * 60:g} min",
+            f"{hour_s:.2f} s", "(bag reading excluded)"]
+
+
+def waterfall_rows(minutes):
+    import tempfile
+
+    from shaft_ros.analysis.plots import waterfall_plot
+    from shaft_ros.analysis.waterfall import order_rpm_map
+
+    t = np.arange(int(minutes * 60 * FS)) / FS
+    theta = 2 * np.pi * np.cumsum(np.linspace(60.0, 140.0, t.size) / 60.0) / FS
+    x = _harmonics(t, theta)[0]
+    map_s, w = _timed(lambda: order_rpm_map(x, 0.0, FS, t, theta, block_revs=8, max_order=25, unit="m"))
+    with tempfile.TemporaryDirectory() as tmp:
+        png_s, _ = _timed(lambda: waterfall_plot(os.path.join(tmp, "w.png"), w, "bench", {"axial": [10.7, 23.1, 34.5]}, ()))
+    return [[f"waterfall of a {minutes:g}-min 60-140 rpm sweep ({w.rpm.size} spectra)", f"{map_s:.2f} s", "< 10 s"],
+            ["  + PNG with Campbell lines", f"{png_s:.2f} s", ""]]
+
+
+def _cpu_seconds(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def live_row(seconds):
+    """CPU share of ``shaft-ros analyze`` (its own process) fed 1 kHz on the three topics by this process."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from shaft_ros.interfaces import SEGMENT_NAMES, TOPIC_CRANK, TOPIC_LONGITUDINAL, TOPIC_TORSIONAL
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 200)))
+    os.environ.update(env)
+    node_proc = subprocess.Popen([sys.executable, "-c", "from shaft_ros.cli import main; raise SystemExit(main())",
+                                  "analyze", "--ros-args", "-p", "window_s:=10.0", "-p", "update_hz:=2.0"], env=env)
+    rclpy.init()
+    try:
+        node = rclpy.create_node("bench_spectrum_source")
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        pubs = [node.create_publisher(JointState, t, qos) for t in (TOPIC_TORSIONAL, TOPIC_LONGITUDINAL, TOPIC_CRANK)]
+        deadline = time.monotonic() + 20
+        while any(p.get_subscription_count() == 0 for p in pubs) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        vib = JointState(name=list(SEGMENT_NAMES), velocity=[0.0] * 6, effort=[0.0] * 6)
+        crank = JointState(name=["crankshaft"], velocity=[11.0])
+        cpu0, wall0, sent = _cpu_seconds(node_proc.pid), time.monotonic(), 0
+        while (now := time.monotonic()) - wall0 < seconds:
+            due = int((now - wall0) * FS)
+            for i in range(sent, due):
+                theta = 11.0 * i / FS
+                stamp = vib.header.stamp
+                stamp.sec, stamp.nanosec = divmod(i * 1_000_000, 1_000_000_000)
+                crank.header.stamp = stamp
+                vib.position = [1e-4 * np.cos(6 * theta + c) for c in range(6)]
+                crank.position = [theta % (2 * np.pi)]
+                pubs[0].publish(vib)
+                pubs[1].publish(vib)
+                pubs[2].publish(crank)
+            sent = max(sent, due)
+            time.sleep(0.001)
+        cpu = _cpu_seconds(node_proc.pid) - cpu0
+        wall = time.monotonic() - wall0
+    finally:
+        node_proc.send_signal(signal.SIGINT)
+        try:
+            node_proc.wait(10)
+        except subprocess.TimeoutExpired:
+            node_proc.kill()
+            node_proc.wait()
+        rclpy.try_shutdown()
+    return [f"live analyze node, 3 topics at 1 kHz for {wall:.0f} s ({sent / wall:.0f} msg/s each)",
+            f"{100 * cpu / wall:.1f} % of one core", "< 100 % (one core)"]
+
+
+def run(args):
+    quick = getattr(args, "quick", False)
+    hours = 1 / 6 if quick else 1.0
+    rows = offline_rows(hours) + [decode_row(hours)] + waterfall_rows(10.0) + [live_row(5.0 if quick else 20.0)]
+    print(format_table(["spectrum benchmark", "measured", "target"], rows))
+    return 0

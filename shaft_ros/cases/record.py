@@ -1,0 +1,87 @@
+"""Simulate a case and write it as a rosbag2-layout bag, and guard the output directory."""
+
+import json
+import shutil
+from pathlib import Path
+
+from shaft_ros.bag.samples import SampleRecording
+from shaft_ros.errors import ShaftError
+from shaft_ros.params import load_params
+from shaft_ros.stepper import Stepper
+
+MANIFEST = "cases.json"
+GENERATOR = "shaft-ros cases"
+CHUNK_S = 1.0  # simulated seconds between bag writes and progress updates
+
+
+class CasesError(ShaftError, ValueError):
+    """The cases cannot be generated as asked (bad duration, an output directory that is not ours, ...)."""
+
+
+def prepare_output(out, case_names, force=False):
+    """Make ``out`` ready: create it, or clear what a previous run of the command left there.
+
+    A directory is ours when it holds the manifest this command writes; anything else that is not empty is
+    refused unless ``force``. Only the names this command writes are removed, never the whole directory.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise CasesError(f"--out {out}: exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()) and not force and not _is_ours(out):
+        raise CasesError(f"--out {out}: exists and is not the output of a previous '{GENERATOR}' (no {MANIFEST}); "
+                         "choose another directory or pass --force")
+    out.mkdir(parents=True, exist_ok=True)
+    for name in case_names:
+        if (out / name).is_dir():
+            shutil.rmtree(out / name)
+    for old in [*out.glob("*.png"), out / "report.md", out / "README.md"]:
+        old.unlink(missing_ok=True)
+    # Marked as ours before anything is written, so a run that fails midway can be rerun without --force.
+    (out / MANIFEST).write_text(json.dumps({"generator": GENERATOR, "complete": False}) + "\n")
+    return out
+
+
+def _is_ours(out):
+    try:
+        return json.loads((out / MANIFEST).read_text()).get("generator") == GENERATOR
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+class CaseRun:
+    """A case's parameter set and stepper, built before any simulation so bad settings fail at once."""
+
+    def __init__(self, case):
+        self.case = case
+        self.params = load_params("default", overrides=case.overrides)
+        self.stepper = Stepper(self.params, sample_rate=case.sample_rate_hz, initial_rpm=case.rpm)
+
+    def chunks(self):
+        """Samples of at most ``CHUNK_S`` seconds: ``settle_s`` at ``rpm``, then (a sweep) the ramp to ``rpm_to``."""
+        case = self.case
+        if case.is_sweep:
+            yield from self._run(case.settle_s)
+            self.stepper.set_speed(case.rpm_to)
+            yield from self._run(case.steady_s)
+        else:
+            yield from self._run(case.duration_s)
+
+    def _run(self, seconds):
+        left = round(seconds * self.case.sample_rate_hz)
+        per_chunk = round(CHUNK_S * self.case.sample_rate_hz)
+        while left > 0:
+            yield self.stepper.run(min(per_chunk, left))
+            left -= per_chunk
+
+    def record(self, path, on_chunk=lambda samples: None):
+        """Write the whole case to the bag directory ``path``; ``on_chunk(samples)`` after each piece."""
+        bag = SampleRecording(path, self.params, self.case.sample_rate_hz, initial_rpm=self.case.rpm,
+                              ramp_to=self.case.rpm_to, hold_s=self.case.settle_s if self.case.is_sweep else None,
+                              duration_s=self.case.duration_s)
+        try:
+            for samples in self.chunks():
+                bag.write_samples(samples)
+                on_chunk(samples)
+        finally:
+            bag.close()
+

@@ -1,0 +1,32 @@
+"""``shaft-ros analyze``: live rolling order spectra and order-limit diagnostics; ``--bag BAG`` does the same over a recording.
+
+Node parameters (window_s, update_hz, window, max_order, order_step, order_limits) are set with
+``--ros-args -p name:=value``; see msg_docs/analysis.md.
+"""
+
+
+def add_arguments(parser):
+    parser.add_argument("--bag", metavar="BAG", help="analyse a recording instead of live topics, then exit")
+    parser.add_argument("--rate", type=float, default=0.0,
+                        help="with --bag: playback speed factor, 1 = the recording's pace (default 0: as fast as possible)")
+
+
+def run(args):
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from shaft_ros.analysis.node import AnalysisNode, replay_bag
+
+    rclpy.init(args=["shaft-ros", *args.ros_args])
+    try:
+        node = AnalysisNode(live=args.bag is None)
+        if args.bag:
+            updates = replay_bag(node, args.bag, args.rate)
+            print(f"published {updates} updates from {args.bag}")
+        else:
+            rclpy.spin(node)
+    except ExternalShutdownException:
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0

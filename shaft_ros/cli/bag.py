@@ -1,0 +1,67 @@
+"""``shaft-ros bag info|recover``: describe a bag like ``ros2 bag info``; rebuild a damaged file."""
+
+import sys
+from datetime import datetime, timezone
+
+
+def add_arguments(parser):
+    sub = parser.add_subparsers(dest="bag_command", metavar="SUBCOMMAND", required=True)
+    info = sub.add_parser("info", help="duration, start, end, size and per-topic count, type and rate")
+    info.add_argument("bag", metavar="BAG", help="bag directory or .mcap file")
+    recover = sub.add_parser("recover", help="rewrite a truncated or damaged file into a valid indexed bag")
+    recover.add_argument("file", metavar="FILE", help=".mcap file or bag directory")
+    recover.add_argument("-o", "--output", metavar="OUT", help="bag directory to create (default FILE_recovered)")
+
+
+def _stamp(ns):
+    utc = datetime.fromtimestamp(ns / 1e9, tz=timezone.utc)
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return f"{utc:%b %d %Y %H:%M:%S}.{nsec:09d} UTC ({sec}.{nsec:09d})"
+
+
+def _size(n):
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.1f} {unit}" if unit != "B" else f"{n} B"
+        n /= 1024
+
+
+def describe(reader):
+    """The ``bag info`` text of an open BagReader."""
+    duration = (reader.end_ns - reader.start_ns) * 1e-9
+    lines = [
+        f"Files:             {', '.join(str(f.path) for f in reader.files)}",
+        f"Bag size:          {_size(reader.size_bytes)}",
+        "Storage id:        mcap",
+        f"Duration:          {duration:.9f} s",
+        f"Start:             {_stamp(reader.start_ns)}",
+        f"End:               {_stamp(reader.end_ns)}",
+        f"Messages:          {reader.message_count}",
+    ]
+    topics = sorted(reader.topics.values(), key=lambda t: t.name)
+    width = max((len(t.name) for t in topics), default=0)
+    for i, t in enumerate(topics):
+        rate = f"{t.count / duration:.2f} Hz" if duration > 0 else "-"
+        label = "Topic information: " if i == 0 else " " * 19
+        lines.append(f"{label}Topic: {t.name:<{width}} | Type: {t.type} | Count: {t.count} | "
+                     f"Serialization Format: cdr | Rate: {rate}")
+    return "\n".join(lines)
+
+
+def run(args):
+    from shaft_ros.bag.reader import BagReader
+    from shaft_ros.bag.recover import recover
+
+    if args.bag_command == "info":
+        with BagReader(args.bag) as reader:
+            reader.verify()
+            print(describe(reader))
+            for line in reader.problems:
+                print(f"shaft-ros bag info: error: {line}", file=sys.stderr)
+            return 1 if reader.problems else 0
+    result = recover(args.file, args.output)
+    for line in result.problems:
+        print(f"lost: {line}", file=sys.stderr)
+    print(f"{args.file} -> {result.output}: {result.messages} messages kept"
+          f"{'' if result.problems else ', nothing lost'}")
+    return 0

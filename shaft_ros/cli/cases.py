@@ -1,0 +1,22 @@
+"""``shaft-ros cases``: regenerate the paper's Section 4 cases (five bags, PNGs, report) in one directory."""
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", default="bags", metavar="DIR", help="output directory (default bags)")
+    parser.add_argument("--duration", type=float, default=20.0, metavar="S",
+                        help="simulated time of each steady case [s]; the sweep ramps for twice this (default 20)")
+    parser.add_argument("--sample-rate", type=float, default=500.0, metavar="HZ",
+                        help="output rate of the steady cases [Hz]; the sweep records at half of it (default 500)")
+    parser.add_argument("--settle", type=float, default=6.0, metavar="S",
+                        help="start-up transient left out of the analysis [s] (default 6)")
+    parser.add_argument("--force", action="store_true",
+                        help="write into an --out directory that is not a previous output of this command")
+
+
+def run(args):
+    from shaft_ros.cases.pipeline import generate
+
+    manifest = generate(args.out, args.duration, args.sample_rate, args.settle, args.force)
+    sizes = ", ".join(f"{name} {c['bag_bytes'] / 2**20:.2f} MiB" for name, c in manifest["cases"].items())
+    print(f"wrote {args.out}/: {sizes}; report {args.out}/report.md")
+    return 0

@@ -1,0 +1,91 @@
+"""``shaft-ros sim``: run the real-time simulation node until Ctrl-C, SIGTERM or ``--duration``.
+
+The options set node parameters (and win over ``--ros-args -p`` for the same parameter); anything else is
+passed with ``--ros-args``, e.g. ``--ros-args -r __ns:=/ship1 -p ramp_rate:=5.0``.
+"""
+
+import signal
+import sys
+
+STATUS_PERIOD = 0.25  # [s] between refreshes of the terminal status line
+
+
+def add_arguments(parser):
+    parser.add_argument("--preset", help="model preset (default: default)")
+    parser.add_argument("--param-file", metavar="FILE", help="YAML parameter file applied over the preset")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="model override, repeatable (e.g. --set gas=false)")
+    parser.add_argument("--rpm", type=float, help="initial speed [rev/min] (default 105)")
+    parser.add_argument("--sample-rate", type=float, metavar="HZ", help="output rate [Hz] (default 1000)")
+    parser.add_argument("--real-time-factor", type=float, metavar="F",
+                        help="1 = wall clock (default); other values pace at F x real time, 0 = as fast as "
+                             "possible; both stamp in sim time and publish /clock")
+    parser.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of sim time (exit 0)")
+    parser.add_argument("--record", metavar="DIR", help="also write the published samples and received speed "
+                        "commands to a new rosbag2 MCAP bag directory DIR")
+
+
+def command(*arguments):
+    """argv that runs ``shaft-ros sim *arguments`` with this Python, for benchmarks and tests."""
+    return [sys.executable, "-c", "import sys; from shaft_ros.cli import main; sys.exit(main())", "sim",
+            *arguments]
+
+
+def parameter_overrides(args):
+    """rclpy Parameters for the options the user gave."""
+    from rclpy.parameter import Parameter
+
+    given = {"preset": args.preset, "param_file": args.param_file, "overrides": args.set or None,
+             "initial_rpm": args.rpm, "sample_rate": args.sample_rate,
+             "real_time_factor": args.real_time_factor, "duration": args.duration}
+    return [Parameter(name, value=value) for name, value in given.items() if value is not None]
+
+
+def status_line(node):
+    """One line: sim time, speed and set point, measured real-time factor, last second's peak |beta| and |y|."""
+    state = "DIVERGED, call ~/reset" if node.failure is not None else (
+        "ramping" if node.stepper.ramping else "steady")
+    return (f"t {node.sim_time:9.2f} s | {node.stepper.rpm:7.2f} rpm (set {node.stepper.set_point_rpm:g}, {state})"
+            f" | RTF {node.measured_factor:5.2f} | peak |beta| {node.peaks.last_beta.max():.3e} rad"
+            f" | peak |y| {node.peaks.last_y.max():.3e} m")
+
+
+def run(args):
+    # Our own SIGINT/SIGTERM handlers only raise a flag, checked between callbacks: rclpy's would invalidate
+    # the context under a tick that is still publishing its batch.
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda number, frame: stop.append(number))
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from shaft_ros.node.sim_node import SimNode
+
+    rclpy.init(args=["shaft-ros"] + args.ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    node = writer = None
+    tty = sys.stdout.isatty()
+    try:
+        node = SimNode(parameter_overrides=parameter_overrides(args))
+        if args.record:
+            from shaft_ros.bag.writer import BagWriter
+
+            writer = BagWriter(args.record)
+            node.record_to(writer)
+        if tty:
+            node.create_timer(STATUS_PERIOD, lambda: print(f"\r\033[K{status_line(node)}", end="", flush=True))
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not (stop or node.finished):
+            executor.spin_once(timeout_sec=0.1)
+        node.publish_diagnostics()
+    finally:
+        if tty:
+            print()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        if writer is not None:
+            writer.close()
+    return 0

@@ -1,0 +1,67 @@
+"""``shaft-ros waterfall BAG``: order-rpm map of a speed sweep with the model's Campbell lines and critical speeds."""
+
+import csv
+import sys
+from pathlib import Path
+
+from shaft_ros.cli.common import add_model_arguments, params_from_args
+from shaft_ros.cli.spectrum import add_run_arguments
+from shaft_ros.interfaces import SEGMENT_NAMES, TOPIC_TORSIONAL
+
+
+def add_arguments(parser):
+    parser.add_argument("bag", help="rosbag2 directory or .mcap file of a speed sweep")
+    add_run_arguments(parser)
+    parser.add_argument("--channel", default=SEGMENT_NAMES[0], metavar="NAME", help=f"segment (default {SEGMENT_NAMES[0]})")
+    parser.add_argument("--block-revs", type=int, default=8, help="revolutions per spectrum; order resolution is 1/this (default 8)")
+    parser.add_argument("--max-order", type=float, default=25.0, help="highest engine order drawn (default 25)")
+    parser.add_argument("--window", choices=("hann", "flattop", "rect"), default="hann")
+    parser.add_argument("--out", metavar="PREFIX", help="writes PREFIX.png and PREFIX.csv (default: waterfall_<channel> here)")
+    add_model_arguments(parser)
+
+
+def write_csv(path, waterfall):
+    """Long format, one row per (block, order): rpm, order, hz, amplitude."""
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(["rpm", "order", "hz", f"amplitude_{waterfall.unit}"])
+        for rpm, row in zip(waterfall.rpm, waterfall.amplitude):
+            writer.writerows([f"{rpm:.3f}", f"{o:.4f}", f"{o * rpm / 60:.4f}", f"{a:.6g}"] for o, a in zip(waterfall.orders, row))
+
+
+def campbell_waterfall(run_data, channel, params, block_revs=8, max_order=25.0, window="hann"):
+    """Order-rpm map of ``channel`` of ``run_data`` (RunData of a sweep) with the modes of ``params`` (ShaftParams).
+
+    Returns ``(waterfall, direction, natural_hz, critical)``: the Waterfall, ``"torsional"`` or ``"axial"``,
+    that direction's natural frequencies [Hz] and its critical speeds within the swept range, orders 1..max_order.
+    """
+    from shaft_ros.analysis import AnalysisError
+    from shaft_ros.analysis.waterfall import order_rpm_map
+    from shaft_ros.modes import modal_analysis
+
+    if run_data.crank_angle is None:
+        raise AnalysisError(f"{run_data.topic}: the bag has no /shaft/crank: a waterfall needs the crank angle to track orders through the sweep")
+    i = run_data.channel_index(channel)
+    waterfall = order_rpm_map(run_data.position[i], run_data.t[0], run_data.sample_rate_hz, run_data.crank_t,
+                              run_data.crank_angle, block_revs, max_order, window, unit=run_data.unit)
+    direction = "torsional" if run_data.topic == "/" + TOPIC_TORSIONAL else "axial"
+    modal = modal_analysis(params, (waterfall.rpm.min(), waterfall.rpm.max()), range(1, int(max_order) + 1))
+    natural = modal.torsional_hz if direction == "torsional" else modal.axial_hz
+    return waterfall, direction, natural, [c for c in modal.critical_speeds if c.direction == direction]
+
+
+def run(args):
+    from shaft_ros.analysis.plots import waterfall_plot
+    from shaft_ros.analysis.run_data import load_run
+
+    run_data = load_run(args.bag, args.topic, args.start, args.end)
+    waterfall, direction, natural, critical = campbell_waterfall(run_data, args.channel, params_from_args(args),
+                                                                 args.block_revs, args.max_order, args.window)
+    prefix = Path(args.out or f"waterfall_{args.channel}")
+    write_csv(prefix.with_suffix(".csv"), waterfall)
+    waterfall_plot(prefix.with_suffix(".png"), waterfall, f"{run_data.topic} {args.channel}", {direction: natural}, critical)
+    print(f"{len(waterfall.rpm)} spectra from {waterfall.rpm.min():.1f} to {waterfall.rpm.max():.1f} rpm; "
+          f"wrote {prefix.with_suffix('.png')} and {prefix.with_suffix('.csv')}", file=sys.stderr)
+    for c in critical:
+        print(f"critical speed: order {c.order} x {direction} mode {c.mode} ({c.frequency_hz:.2f} Hz) at {c.rpm:.1f} rpm")
+    return 0

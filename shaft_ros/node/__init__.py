@@ -1,0 +1,1 @@
+"""The real-time simulation node ``shaft_sim`` (see msg_docs/ for its interfaces)."""

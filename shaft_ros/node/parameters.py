@@ -1,0 +1,160 @@
+"""The node's ROS parameters: descriptors, declaration, and validation into one SimConfig.
+
+Precedence of the model parameters: preset < ``param_file`` < ``overrides`` < the individual ROS parameters
+(``ramp_rate``, ``gas``, ...), whose defaults are the values the first three resolve to.
+Numbers are declared with dynamic typing so ``-p sample_rate:=2000`` (an integer literal) works; this module
+checks types and ranges itself and gives one-line reasons naming the parameter.
+"""
+
+import math
+from dataclasses import dataclass
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.parameter import Parameter
+
+from shaft_ros.errors import ParameterError
+from shaft_ros.params import field_docs, load_params
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One node parameter: kind is 'number', 'bool', 'string' or 'strings'; range [lo, hi] for numbers."""
+
+    name: str
+    kind: str
+    description: str
+    default: object = None
+    range: tuple = None
+    read_only: bool = False
+
+
+STARTUP = (
+    Spec("preset", "string", "model preset to start from (shipped: default, paper)", "default", read_only=True),
+    Spec("param_file", "string", "YAML parameter file applied over the preset; empty = none", "", read_only=True),
+    Spec("overrides", "strings", "model overrides 'key=value' applied over the file, e.g. ['k_t=[...]']",
+         read_only=True),
+    Spec("sample_rate", "number", "output rate [Hz]: one message per topic per sample; "
+         "1 / (sample_rate * time_step) must be a whole number", 1000.0, (1.0, 100000.0), True),
+    Spec("tick_rate", "number", "wall-timer rate [Hz]; each tick publishes every sample that fell due",
+         100.0, (1.0, 1000.0), True),
+    Spec("real_time_factor", "number", "sim time per wall time: 1 = wall clock (stamps in wall time); other "
+         "values pace at that factor and 0 = as fast as possible, both stamping in sim time and publishing "
+         "/clock", 1.0, (0.0, 1000.0), True),
+    Spec("duration", "number", "stop after this much sim time [s]; 0 = run until shut down", 0.0,
+         (0.0, 1.0e9), True),
+)
+# Model fields a running node may change; the stepper is rebuilt between ticks keeping its state.
+MODEL_FIELDS = ("max_rpm", "ramp_rate", "gas", "reciprocating_inertia", "propeller_thrust", "propeller_torque",
+                "damping_ratio_torsional", "damping_ratio_axial")
+_MODEL_RANGES = {"max_rpm": (1.0, 1000.0), "ramp_rate": (0.001, 1000.0),
+                 "damping_ratio_torsional": (0.0, 1.0), "damping_ratio_axial": (0.0, 1.0)}
+RUNTIME = (
+    Spec("initial_rpm", "number", "speed at start and after ~/reset [rev/min]", 105.0, (0.0, 1000.0)),
+    Spec("alarm.torsional_warn", "number", "WARN when a segment's peak abs(beta) over 1 s exceeds this [rad]",
+         0.25, (0.0, 10.0)),
+    Spec("alarm.torsional_error", "number", "ERROR when a segment's peak abs(beta) over 1 s exceeds this [rad]",
+         0.5, (0.0, 10.0)),
+    Spec("alarm.axial_warn", "number", "WARN when a segment's peak abs(y) over 1 s exceeds this [m]",
+         0.03, (0.0, 1.0)),
+    Spec("alarm.axial_error", "number", "ERROR when a segment's peak abs(y) over 1 s exceeds this [m]",
+         0.06, (0.0, 1.0)),
+)
+
+
+@dataclass(frozen=True)
+class AlarmLimits:
+    """Peak-amplitude limits per segment: twist beta [rad] and axial displacement y [m]."""
+
+    torsional_warn: float
+    torsional_error: float
+    axial_warn: float
+    axial_error: float
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything the node runs with; ``params`` is the validated ShaftParams."""
+
+    params: object
+    sample_rate: float
+    tick_rate: float
+    real_time_factor: float
+    duration: float
+    initial_rpm: float
+    alarms: AlarmLimits
+
+
+def _descriptor(spec):
+    d = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
+                            dynamic_typing=spec.kind == "number")
+    if spec.range is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=spec.range[0], to_value=spec.range[1], step=0.0)]
+    return d
+
+
+def _checked(spec, value):
+    """``value`` as the Python type of ``spec``; ParameterError naming the parameter otherwise."""
+    if spec.kind == "number":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ParameterError(f"{spec.name}: must be a finite number, got {value!r}")
+        lo, hi = spec.range
+        if not lo <= value <= hi:
+            raise ParameterError(f"{spec.name}: must be from {lo:g} to {hi:g}, got {value!r}")
+        return float(value)
+    if spec.kind == "strings":
+        return list(value or ())
+    return value
+
+
+class NodeParameters:
+    """Declares the parameters on ``node`` and turns their values into a SimConfig.
+
+    The read-only parameters (``startup``) are read once at declaration; ``config_with`` validates a set of
+    changes to the others without applying them.
+    """
+
+    def __init__(self, node):
+        self.node = node
+        self.startup = {s.name: self._declare(s) for s in STARTUP}
+        self.base = load_params(self.startup["preset"], self.startup["param_file"] or None,
+                                self.startup["overrides"])
+        docs = field_docs()
+        model = tuple(Spec(f, "bool" if isinstance(getattr(self.base, f), bool) else "number", docs[f],
+                           getattr(self.base, f), _MODEL_RANGES.get(f)) for f in MODEL_FIELDS)
+        self.specs = {s.name: s for s in model + RUNTIME}
+        for s in model + RUNTIME:
+            self._declare(s)
+        self.config = self.config_with([])
+
+    def _declare(self, spec):
+        default = Parameter.Type.STRING_ARRAY if spec.kind == "strings" else spec.default
+        try:
+            value = self.node.declare_parameter(spec.name, default, _descriptor(spec)).value
+        except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+            raise ParameterError(f"{spec.name}: {_reason(exc, spec.name)}") from None
+        return _checked(spec, value)
+
+    def config_with(self, changes):
+        """The SimConfig the current values plus ``changes`` (rclpy Parameters) give; ParameterError if invalid."""
+        values = {name: self.node.get_parameter(name).value for name in self.specs}
+        values.update((p.name, p.value) for p in changes if p.name in self.specs)
+        v = dict(self.startup)
+        v.update((name, _checked(self.specs[name], value)) for name, value in values.items())
+        params = self.base.replace(**{f: v[f] for f in MODEL_FIELDS})
+        if v["initial_rpm"] > params.max_rpm:
+            raise ParameterError(f"initial_rpm: {v['initial_rpm']:g} rev/min is above max_rpm = {params.max_rpm:g}")
+        for kind, unit in (("torsional", "rad"), ("axial", "m")):
+            warn, error = v[f"alarm.{kind}_warn"], v[f"alarm.{kind}_error"]
+            if warn >= error:
+                raise ParameterError(f"alarm.{kind}_warn: {warn:g} {unit} must be below alarm.{kind}_error = "
+                                     f"{error:g} {unit}")
+        alarms = AlarmLimits(v["alarm.torsional_warn"], v["alarm.torsional_error"],
+                             v["alarm.axial_warn"], v["alarm.axial_error"])
+        return SimConfig(params, v["sample_rate"], v["tick_rate"], v["real_time_factor"], v["duration"],
+                         v["initial_rpm"], alarms)
+
+
+def _reason(exc, name):
+    """rclpy's message without its 'Invalid parameter value (...) for parameter.' preamble and name suffix."""
+    return str(exc).removesuffix(f": {name}").split("Reason: ", 1)[-1].strip()

@@ -1,0 +1,247 @@
+"""``shaft_sim``: steps the shafting model against the wall clock and publishes every sample.
+
+A steady-clock timer ticks at ``tick_rate``; each tick advances the stepper to the sample index the pacer
+says is due and publishes all samples produced, each topic's messages serialized once (node/messages.py).
+Speed commands, parameter changes and ~/reset are handled by the same single-threaded executor, so they
+always land between ticks.
+"""
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock_type import ClockType
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.serialization import serialize_message
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+from shaft_ros import interfaces as I
+from shaft_ros.bag.metadata import RUN_PARAMETERS_RECORD
+from shaft_ros.bag.samples import run_record
+from shaft_ros.errors import DivergenceError, ParameterError
+from shaft_ros.node.clock import NS_PER_S, Pacer
+from shaft_ros.node.diagnostics import Commands, Health, PeakWindow, diagnostic_array
+from shaft_ros.node.messages import SampleEncoder
+from shaft_ros.node.parameters import NodeParameters
+from shaft_ros.stepper import Stepper
+
+NODE_NAME = "shaft_sim"
+DIAGNOSTICS_PERIOD = 1.0  # [s] wall
+CATCH_UP_TICKS = 10  # a late node publishes at most this many ticks' worth per tick, so callbacks keep running
+LATE_TICK = 1.5  # a tick is late when more than this many tick periods of samples are due at its start
+# encoder field -> (message class, type name, topic)
+DATA_TOPICS = {"torsional": (JointState, I.TYPE_JOINT_STATE, I.TOPIC_TORSIONAL),
+               "longitudinal": (JointState, I.TYPE_JOINT_STATE, I.TOPIC_LONGITUDINAL),
+               "crank": (JointState, I.TYPE_JOINT_STATE, I.TOPIC_CRANK),
+               "rpm": (Float64, I.TYPE_FLOAT64, I.TOPIC_RPM)}
+
+
+def data_qos(sample_rate):
+    """Reliable, keep last about one second of samples: serves reliable and best-effort subscribers alike."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(10, round(sample_rate)),
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+class SimNode(Node):
+    """The simulation node; see msg_docs/ for topics, parameters, QoS and the reset service.
+
+    ``sim_time`` [s] and ``samples`` count what was published; ``failure`` holds the DivergenceError
+    that stopped publishing (None while healthy); ``finished`` turns true once ``duration`` is reached.
+    """
+
+    def __init__(self, node_name=NODE_NAME, **kwargs):
+        super().__init__(node_name, **kwargs)
+        self._parameter_set = NodeParameters(self)
+        self.config = self._parameter_set.config
+        self._pending = None
+        self.stepper = Stepper(self.config.params, self.config.sample_rate, self.config.initial_rpm)
+        period_ns = round(self.stepper.steps_per_sample * self.config.params.time_step * NS_PER_S)
+        self.encoder = SampleEncoder()
+        self.peaks = PeakWindow()
+        self.commands = Commands()
+        self.samples = 0
+        self.failure = None
+        self.finished = False
+        self.late_ticks = 0
+        self.measured_factor = 0.0
+        self._per_tick = self.config.sample_rate / self.config.tick_rate
+        self._max_batch = max(1, math.ceil(self._per_tick * CATCH_UP_TICKS))
+        self._end = round(self.config.duration * self.config.sample_rate) or None
+        self._lag = self._max_lag = 0.0
+        self._late_in_window = 0
+
+        overrides = QoSOverridingOptions.with_default_policies()
+        qos = data_qos(self.config.sample_rate)
+        self._data_publishers = {key: self.create_publisher(msg_type, topic, qos, qos_overriding_options=overrides)
+                                 for key, (msg_type, _, topic) in DATA_TOPICS.items()}
+        self._data_publish = {key: pub.publish for key, pub in self._data_publishers.items()}
+        self._writer = None
+        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, I.TOPIC_DIAGNOSTICS, 10)
+        self._speed_subscription = self.create_subscription(Float64, I.TOPIC_SPEED_CMD, self._on_speed_command,
+                                                            10, qos_overriding_options=overrides)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._stage_parameters)
+
+        self.pacer = Pacer(period_ns, self.config.real_time_factor)
+        self._clock_publisher = self.create_publisher(Clock, I.TOPIC_CLOCK, 10) if self.pacer.sim_time else None
+        self._window_start, self._window_samples = self.pacer.start_mono, 0
+        # Steady timers: pacing must not follow /clock even if someone sets use_sim_time on this node.
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0 / self.config.tick_rate if self.pacer.paced else 0.0, self._tick, clock=steady)
+        self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=steady)
+        mode = (f"{self.config.real_time_factor:g} x real time" if self.pacer.paced else "as fast as possible")
+        self.get_logger().info(
+            f"{self.config.params.preset} model at {self.config.sample_rate:g} Hz, {mode}, "
+            f"{self.stepper.rpm:g} rpm (max {self.config.params.max_rpm:g})")
+
+    @property
+    def sim_time(self):
+        """Sim time [s] of the latest published sample (stamps minus the wall-clock origin)."""
+        return self.samples * self.pacer.period_ns / NS_PER_S
+
+    # -- stepping ---------------------------------------------------------------------------------
+
+    def _tick(self):
+        if self._pending is not None:
+            self._apply(self._pending)
+        if self.failure is not None or self.finished:
+            return
+        if self.pacer.paced:
+            backlog = self.pacer.due(time.monotonic_ns()) - self.samples
+            if backlog > LATE_TICK * self._per_tick:
+                self.late_ticks += 1
+                self._late_in_window += 1
+        else:
+            backlog = self._max_batch
+        n = min(backlog, self._max_batch, (self._end or math.inf) - self.samples)
+        if n <= 0:
+            return
+        try:
+            samples = self.stepper.run(n)
+        except DivergenceError as exc:
+            samples = exc.samples
+            self.failure = exc
+        self._publish_samples(samples)
+        if self.pacer.paced:
+            self._lag = self.pacer.lag(self.samples, time.monotonic_ns())
+            self._max_lag = max(self._max_lag, self._lag)
+        if self.failure is not None:
+            self.get_logger().error(f"{self.failure}; publishing stopped, call ~/reset")
+            self.publish_diagnostics()
+        elif self.samples == self._end:
+            self.finished = True
+            self.get_logger().info(f"duration reached at {self.sim_time:g} s sim time")
+
+    def _publish_samples(self, samples):
+        n = len(samples)
+        if n == 0:
+            return
+        stamps = self.pacer.stamps(self.samples + 1, n)
+        if self._clock_publisher is not None:
+            # /clock first, at the batch's last stamp, so no sample is ahead of a sim-time subscriber's clock.
+            clock = self.encoder.encode_clock(int(stamps[-1]))
+            self._clock_publisher.publish(clock)
+            self._record(self._clock_publisher.topic_name, [clock], stamps[-1:])
+        for key, messages in self.encoder.encode(stamps, samples).items():
+            publish = self._data_publish[key]
+            for data in messages:
+                publish(data)
+            self._record(self._data_publishers[key].topic_name, messages, stamps)
+        self.samples += n
+        self.peaks.add(samples)
+
+    def record_to(self, writer):
+        """Also write to ``writer`` (a shaft_ros.bag BagWriter) every message published on the data topics and
+        /clock, the very bytes the publishers get, and every speed command received, stamped with the
+        latest sample's time. Log time = publish time = the sample's stamp."""
+        publishers = [(pub, DATA_TOPICS[key][1]) for key, pub in self._data_publishers.items()]
+        if self._clock_publisher is not None:
+            publishers.append((self._clock_publisher, I.TYPE_CLOCK))
+        for pub, type_name in publishers:
+            writer.add_topic(pub.topic_name, type_name, [pub.qos_profile])
+        commands = self._speed_subscription
+        writer.add_topic(commands.topic_name, I.TYPE_FLOAT64, [commands.qos_profile])
+        writer.add_metadata(RUN_PARAMETERS_RECORD, run_record(
+            self.config.params, node=self.get_fully_qualified_name(), sample_rate_hz=self.config.sample_rate,
+            real_time_factor=self.config.real_time_factor, initial_rpm=self.config.initial_rpm))
+        self._writer = writer
+
+    def _record(self, topic, messages, stamps):
+        if self._writer is not None:
+            write = self._writer.write
+            for data, stamp in zip(messages, stamps.tolist()):
+                write(topic, data, stamp, stamp)
+
+    # -- commands, reset, parameters --------------------------------------------------------------
+
+    def _on_speed_command(self, msg):
+        self._record(self._speed_subscription.topic_name, [serialize_message(msg)],
+                     self.pacer.stamps(self.samples, 1))
+        try:
+            self.stepper.set_speed(msg.data)
+        except ParameterError as exc:
+            self.commands.rejected += 1
+            self.commands.rejected_in_window += 1
+            self.commands.last_rejection = str(exc)
+            self.get_logger().warning(f"speed command rejected, keeping {self.stepper.set_point_rpm:g} rpm: {exc}",
+                                      throttle_duration_sec=1.0)
+            return
+        self.commands.accepted += 1
+
+    def _on_reset(self, request, response):
+        self.stepper.reset()
+        if self.failure is not None and self.pacer.paced:
+            # The outage shows as a gap in the stamp grid; catching up would publish a burst of stale samples.
+            self.samples = max(self.samples, self.pacer.due(time.monotonic_ns()))
+        self.failure = None
+        response.success = True
+        response.message = f"reset to {self.stepper.rpm:g} rpm at sim time {self.sim_time:.6f} s"
+        self.get_logger().info(response.message)
+        return response
+
+    def _check_parameters(self, parameters):
+        try:
+            config = self._parameter_set.config_with(parameters)
+            if config.params.max_rpm < self.stepper.set_point_rpm:
+                raise ParameterError(f"max_rpm: {config.params.max_rpm:g} is below the current set point "
+                                     f"{self.stepper.set_point_rpm:g} rpm; command a lower speed first")
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _stage_parameters(self, parameters):
+        self._pending = self._parameter_set.config_with([])
+
+    def _apply(self, config):
+        if (config.params, config.initial_rpm) != (self.config.params, self.config.initial_rpm):
+            self.stepper = self.stepper.continued(config.params, config.initial_rpm)
+        self.config = config
+        self._pending = None
+
+    # -- diagnostics ------------------------------------------------------------------------------
+
+    def publish_diagnostics(self):
+        """Publish /diagnostics now and start a new measurement window."""
+        now = time.monotonic_ns()
+        window = max(now - self._window_start, 1) / NS_PER_S
+        self.measured_factor = (self.samples - self._window_samples) / self.config.sample_rate / window
+        self.peaks.roll()
+        health = Health(self.sim_time, self.samples, self.measured_factor, self.config.real_time_factor,
+                        self.late_ticks, self._late_in_window, self._lag, self._max_lag,
+                        str(self.failure or ""), self.finished)
+        stamp = (Time(nanoseconds=self.pacer.stamp(self.samples)) if self.pacer.sim_time
+                 else self.get_clock().now()).to_msg()
+        array = diagnostic_array(stamp, self.get_fully_qualified_name(), health, self.stepper, self.peaks,
+                                 self.config.alarms, self.commands)
+        self._diagnostics_publisher.publish(array)
+        self._window_start, self._window_samples = now, self.samples
+        self._late_in_window = self._max_lag = self.commands.rejected_in_window = 0

@@ -1,0 +1,136 @@
+"""Files written by BagWriter read back, byte for byte, with our reader and with independent decoders."""
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+from rclpy.serialization import deserialize_message
+
+from bag_helpers import samples
+from shaft_ros.bag import metadata, qos, schema
+from shaft_ros.bag.errors import BagError
+from shaft_ros.bag.reader import BagReader
+from shaft_ros.bag.writer import BagWriter
+
+TYPE = "sensor_msgs/msg/JointState"
+T0 = 1_700_000_000_000_000_000
+N = 2000
+
+
+def write_bag(path, data, compression="zstd", **kwargs):
+    with BagWriter(path, compression=compression, **kwargs) as w:
+        w.add_topic("/shaft/torsional", TYPE, [QoSProfile(depth=10)])
+        w.add_topic("/shaft/crank", TYPE, [qos_profile_sensor_data])
+        w.add_metadata(metadata.RUN_PARAMETERS_RECORD, {"preset": "default", "software_version": "0.1.0"})
+        for i, d in enumerate(data):
+            # publish time = send time, 100 us before the receive time
+            w.write("/shaft/torsional" if i % 2 == 0 else "/shaft/crank", d, T0 + i * 1_000_000, T0 + i * 1_000_000 - 100_000)
+    return path
+
+
+@pytest.fixture(scope="module")
+def data():
+    return samples(N)
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_mcap_reader_and_mcap_ros2_decode_every_message(tmp_path, data, compression):
+    bag = write_bag(tmp_path / "run", data, compression)
+    with open(bag / "run_0.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == N and summary.chunk_indexes
+        assert {c.compression for c in summary.chunk_indexes} == {"" if compression == "none" else compression}
+        got = list(reader.iter_decoded_messages(log_time_order=True))
+    assert [m.data for _, _, m, _ in got] == data
+    for i, (sch, ch, m, decoded) in enumerate(got):
+        assert sch.name == TYPE and sch.encoding == "ros2msg" and ch.message_encoding == "cdr"
+        assert list(decoded.position) == list(deserialize_message(data[i], JointState).position)
+        assert m.log_time == T0 + i * 1_000_000 and m.publish_time == m.log_time - 100_000
+        assert ch.metadata["topic_type_hash"] == schema.type_hash(TYPE)
+        assert qos.load(ch.metadata["offered_qos_profiles"])[0]["reliability"] in ("reliable", "best_effort")
+
+
+def test_rosbags_reads_the_bag_directory(tmp_path, data):
+    bag = write_bag(tmp_path / "run", data)
+    with AnyReader([bag]) as reader:
+        assert reader.message_count == N
+        rows = list(reader.messages())
+        assert [raw for _, _, raw in rows] == data
+        conn = {c.topic: c for c in reader.connections}
+        assert conn["/shaft/crank"].ext.offered_qos_profiles[0].reliability.name == "BEST_EFFORT"
+        first = reader.deserialize(rows[0][2], rows[0][0].msgtype)
+        assert list(first.name) == [f"segment{k}" for k in range(6)]
+
+
+def test_schema_text_is_the_installed_msg_files():
+    text = schema.message_definition(TYPE)
+    share = schema.share_dir("sensor_msgs").parent
+    parts = text.split("\n" + "=" * 80 + "\n")
+    assert parts[0] == (share / "sensor_msgs/msg/JointState.msg").read_text()
+    nested = {p.split("\n", 1)[0]: p.split("\n", 1)[1] for p in parts[1:]}
+    assert set(nested) == {"MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"}
+    assert nested["MSG: std_msgs/Header"] == (share / "std_msgs/msg/Header.msg").read_text()
+    assert nested["MSG: builtin_interfaces/Time"] == (share / "builtin_interfaces/msg/Time.msg").read_text()
+
+
+def test_metadata_yaml_round_trips_and_matches_the_file(tmp_path, data):
+    bag = write_bag(tmp_path / "run", data)
+    info = metadata.read(bag)
+    assert yaml.safe_load(metadata.dumps({"rosbag2_bagfile_information": info}))["rosbag2_bagfile_information"] == info
+    assert info["version"] == 9 and info["ros_distro"] == "jazzy" and info["storage_identifier"] == "mcap"
+    assert info["message_count"] == N and info["relative_file_paths"] == ["run_0.mcap"]
+    assert info["duration"]["nanoseconds"] == (N - 1) * 1_000_000
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+    assert counts == {"/shaft/torsional": N // 2, "/shaft/crank": N // 2}
+    with BagReader(bag) as r:
+        serialized = yaml.safe_load(r.metadata(metadata.ROSBAG2_RECORD)["serialized_metadata"])
+        assert serialized == info
+        assert r.metadata(metadata.RUN_PARAMETERS_RECORD) == {"preset": "default", "software_version": "0.1.0"}
+        assert r.metadata("absent") is None
+
+
+def test_reader_filters_and_orders(tmp_path, data):
+    bag = write_bag(tmp_path / "run", data)
+    with BagReader(bag) as r:
+        assert r.message_count == N and r.start_ns == T0 and r.end_ns == T0 + (N - 1) * 1_000_000
+        assert r.topics["/shaft/torsional"].count == N // 2 and r.topics["/shaft/crank"].type == TYPE
+        crank = list(r.messages(topics=["/shaft/crank"], start_ns=T0 + 100_000_000, end_ns=T0 + 199_000_000))
+        assert [m.data for m in crank] == data[101:200:2]
+        assert not r.problems
+    # a single .mcap path is accepted as well
+    with BagReader(bag / "run_0.mcap") as r:
+        assert [m.data for m in r.messages()] == data
+
+
+def test_split_by_duration_and_size_keeps_every_message_in_order(tmp_path, data):
+    by_time = write_bag(tmp_path / "t", data, max_duration_s=0.5)
+    by_size = write_bag(tmp_path / "s", data, compression="none", max_size_bytes=100_000)
+    for bag in (by_time, by_size):
+        info = metadata.read(bag)
+        assert len(info["relative_file_paths"]) > 2
+        assert sum(f["message_count"] for f in info["files"]) == N
+        with BagReader(bag) as r:
+            assert [m.data for m in r.messages()] == data
+            assert all(f.records[metadata.RUN_PARAMETERS_RECORD]["preset"] == "default" for f in r.files)
+        with AnyReader([bag]) as reader:
+            assert reader.message_count == N
+    assert all(f["duration"]["nanoseconds"] < 500_000_000 for f in metadata.read(by_time)["files"])
+
+
+def test_writer_rejects_bad_input(tmp_path):
+    with pytest.raises(BagError, match="compression 'gzip'"):
+        BagWriter(tmp_path / "a", compression="gzip")
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("x")
+    with pytest.raises(BagError, match="output exists"):
+        BagWriter(tmp_path / "full")
+    with BagWriter(tmp_path / "b") as w:
+        with pytest.raises(BagError, match="before add_topic"):
+            w.write("/nope", b"", 0, 0)
+        with pytest.raises(BagError, match="not_a_pkg"):
+            w.add_topic("/x", "not_a_pkg/msg/Thing")

@@ -1,0 +1,113 @@
+"""Recorder and player as separate processes on real topics: SIGKILL recovery, play into record."""
+
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import rclpy
+import rclpy.executors
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from bag_helpers import CLI, samples
+from shaft_ros.bag.reader import BagReader
+from shaft_ros.bag.recover import recover
+from shaft_ros.bag.writer import BagWriter
+
+TOPIC = "/shaft/torsional"
+
+
+@pytest.fixture
+def node():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    n = rclpy.create_node("bag_test", context=context)
+    yield n
+    n.destroy_node()
+    context.try_shutdown()
+
+
+def _wait(predicate, timeout=15.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _start(*args):
+    return subprocess.Popen([*CLI, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_recorder_killed_with_sigkill_loses_at_most_about_a_second(tmp_path, node):
+    out = tmp_path / "killed"
+    recorder = _start("record", "-o", str(out), "--topics", TOPIC)
+    pub = node.create_publisher(JointState, TOPIC, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    assert _wait(lambda: pub.get_subscription_count() > 0), "recorder never subscribed"
+    data = samples(600)
+    for d in data:  # 200 Hz for 3 s
+        pub.publish(d)
+        time.sleep(0.005)
+    recorder.send_signal(signal.SIGKILL)
+    recorder.wait(10)
+    with BagReader(out) as r:
+        got = [m.data for m in r.messages()]
+        assert r.problems  # no summary: the file was never finished
+    assert got == data[: len(got)] and len(got) >= len(data) - 1.3 * 200
+    fixed = recover(out / "killed_0.mcap", tmp_path / "fixed")
+    with BagReader(fixed.output) as r:
+        assert [m.data for m in r.messages()] == got and not r.problems
+
+
+def test_sigint_finishes_file_and_metadata(tmp_path, node):
+    out = tmp_path / "clean"
+    recorder = _start("record", "-o", str(out), "--all")
+    pub = node.create_publisher(JointState, "/late_topic", 10)
+    assert _wait(lambda: pub.get_subscription_count() > 0), "recorder never picked up the late topic"
+    for d in samples(50):
+        pub.publish(d)
+        time.sleep(0.002)
+    time.sleep(0.5)
+    recorder.send_signal(signal.SIGINT)
+    assert recorder.wait(15) == 0, recorder.stderr.read()
+    with BagReader(out) as r:
+        assert not r.problems and r.files[0].indexed and r.info["message_count"] == r.message_count
+        assert [m.data for m in r.messages(topics=["/late_topic"])] == samples(50)
+
+
+def test_play_into_record_keeps_count_order_and_intervals(tmp_path, node):
+    source = tmp_path / "source"
+    data = samples(400)
+    rng = np.random.default_rng(1)
+    gaps = rng.uniform(2e6, 8e6, len(data)).astype(np.int64)  # 2-8 ms between messages
+    times = 10**18 + np.cumsum(gaps)
+    with BagWriter(source) as w:
+        w.add_topic(TOPIC, "sensor_msgs/msg/JointState", [QoSProfile(depth=10)])
+        for d, t in zip(data, times):
+            w.write(TOPIC, d, int(t), int(t))
+    out = tmp_path / "copy"
+    recorder = _start("record", "-o", str(out), "--topics", TOPIC)
+    player = _start("play", str(source), "--start-paused", "--clock", "20")
+    resume = node.create_client(Trigger, "/shaft_ros_player/resume")
+    assert resume.wait_for_service(timeout_sec=15)
+    assert _wait(lambda: node.count_subscribers(TOPIC) > 0 and node.count_publishers(TOPIC) > 0)
+    time.sleep(1.0)  # the recorder's subscription must match the player's publisher before any sample goes out
+    future = resume.call_async(Trigger.Request())
+    executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    executor.spin_until_future_complete(future, timeout_sec=10)
+    assert future.result().success
+    assert player.wait(30) == 0, player.stderr.read()
+    recorder.send_signal(signal.SIGINT)
+    assert recorder.wait(15) == 0
+    with BagReader(out) as r:
+        got = list(r.messages())
+    assert [m.data for m in got] == data
+    # Send times measure the player's pacing; receive times add the recorder's scheduling on a loaded machine.
+    recorded = np.diff([m.publish_time_ns for m in got])
+    error_ms = np.abs(recorded - np.diff(times)) * 1e-6
+    assert np.median(error_ms) < 0.5 and np.percentile(error_ms, 99) < 1.0, error_ms.max()
