@@ -48,6 +48,9 @@ def test_recorder_killed_with_sigkill_loses_at_most_about_a_second(tmp_path, nod
     recorder = _start("record", "-o", str(out), "--topics", TOPIC)
     pub = node.create_publisher(JointState, TOPIC, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     assert _wait(lambda: pub.get_subscription_count() > 0), "recorder never subscribed"
+    # Discovery is asymmetric: the writer may see the reader before the reader's side has matched it, and
+    # messages sent in between are lost. A second settles both sides.
+    time.sleep(1.0)
     data = samples(600)
     for d in data:  # 200 Hz for 3 s
         pub.publish(d)

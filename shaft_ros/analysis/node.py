@@ -17,6 +17,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from shaft_ros.analysis import AnalysisError
 from shaft_ros.analysis.monitor import OrderMonitor, on_order_grid, parse_limit
+from shaft_ros.raw_subscription import create_draining_subscription
 from shaft_ros.interfaces import TOPIC_CRANK, TOPIC_DIAGNOSTICS, TOPIC_LONGITUDINAL, TOPIC_TORSIONAL
 
 SPECTRUM_PREFIX = "shaft/order_spectrum"
@@ -65,11 +66,11 @@ class AnalysisNode(Node):
             # Best effort takes data from reliable and best-effort publishers alike; 2 s of depth rides out hiccups.
             qos = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
             for topic in (TOPIC_TORSIONAL, TOPIC_LONGITUDINAL, TOPIC_CRANK):
-                self.create_subscription(JointState, topic, self._receiver("/" + topic), qos, raw=True)
+                create_draining_subscription(self, JointState, topic, qos, self._receiver("/" + topic))
             self.create_timer(self.period_s, self.publish_update)
 
     def _receiver(self, topic):
-        return lambda data: self.monitor.add(topic, data)
+        return lambda data, info: self.monitor.add(topic, data)
 
     def feed(self, topic, data):
         """Queue one serialized JointState of ``topic`` (absolute name) for the next update."""

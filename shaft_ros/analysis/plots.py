@@ -28,6 +28,7 @@ def paper_panels(path, run, spectra, max_order, title=None):
         row[0].set(xlabel="time [s]", ylabel=f"{run.symbol} [{run.unit}]", title=f"{name}: time response")
         row[1].plot(run.position[i], run.velocity[i], lw=0.4)
         row[1].set(xlabel=f"{run.symbol} [{run.unit}]", ylabel=f"d{run.symbol}/dt [{run.unit}/s]", title=f"{name}: phase diagram")
+        row[1].locator_params(axis="x", nbins=5)  # millimetre values as metres: the default ticks overlap
         keep = spectrum.orders <= max_order
         row[2].plot(spectrum.orders[keep], spectrum.amplitude[keep], lw=0.8)
         row[2].set(

@@ -10,6 +10,7 @@ from shaft_ros.bag import qos
 from shaft_ros.bag.errors import BagError
 from shaft_ros.bag.schema import message_class
 from shaft_ros.bag.writer import BagWriter
+from shaft_ros.raw_subscription import create_draining_subscription
 
 NODE_NAME = "shaft_ros_recorder"
 DISCOVERY_PERIOD_S = 0.5
@@ -54,25 +55,10 @@ class Recorder(Node):
     def _subscribe(self, name, type_name, msg_type, offers):
         self.writer.add_topic(name, type_name, offers)
         write = self.writer.write
-        holder = {}
-
-        def on_message(data, info):
-            write(name, data, info["received_timestamp"], info["source_timestamp"])
-            # One executor wake-up per message costs ~200 us in rclpy; taking everything queued
-            # here lets one wake-up serve a whole burst, which is what makes 20 000 msgs/s possible.
-            sub = holder["sub"]
-            take = sub.handle.take_message
-            while True:
-                with sub.handle:
-                    taken = take(sub.msg_type, True)
-                if taken is None:
-                    return
-                write(name, taken[0], taken[1]["received_timestamp"], taken[1]["source_timestamp"])
-
-        holder["sub"] = self.create_subscription(
-            msg_type, name, on_message, qos.request_for_offers(offers), raw=True
-        )
-        self._subscriptions_by_topic[name] = holder["sub"]
+        sub = create_draining_subscription(
+            self, msg_type, name, qos.request_for_offers(offers),
+            lambda data, info: write(name, data, info["received_timestamp"], info["source_timestamp"]))
+        self._subscriptions_by_topic[name] = sub
         self.get_logger().info(f"recording {name} [{type_name}]")
 
     @property

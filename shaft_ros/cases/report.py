@@ -192,9 +192,10 @@ coupling k_c sgn(beta) y, k_c |beta|:
 Largest absolute value in the analysed part (the static twist included). These are far beyond what a real
 shaft line carries (torsional vibration of a few tenths of a degree, axial vibration below a millimetre):
 they follow from the paper's soft first segment (k_t = {params.k_t[0]:.3g} N m/rad, 24 times softer than the
-crank segments although §4.3.1 calls the intermediate shaft much stiffer than them), its propeller torque of
-eq. (37), and an axial load of eq. (31) almost equal to the radial crank-pin force. The paper gives no
-amplitudes in its text to compare with.
+crank segments although §4.3.1 calls the intermediate shaft much stiffer than them) and its propeller torque
+of eq. (37); the axial response is the coupling force k_c |beta| of those twists (MN at a few hundredths of a
+radian), amplified by the axial modes next to orders 6 and 13 (eq. (31)'s direct axial load is only 0.1 % of
+the radial crank-pin force). The paper gives no amplitudes in its text to compare with.
 
 {amplitudes_table(channels)}
 

@@ -1,0 +1,26 @@
+"""Raw (serialized) subscriptions that take every queued message per executor wake-up.
+
+One executor wake-up per message costs ~200 us in rclpy; a callback that goes on taking what is already
+queued lets one wake-up serve a whole burst, which is what makes 1-20 kHz topics cheap in Python. This uses
+rclpy's subscription handle (``take_message``), stable through Jazzy.
+"""
+
+
+def create_draining_subscription(node, msg_type, topic, qos, on_message):
+    """Subscribe ``node`` to ``topic`` as serialized bytes; ``on_message(data, info)`` gets every message, with
+    ``info`` rclpy's message-info dict (``source_timestamp``, ``received_timestamp`` [ns]). Returns the
+    Subscription."""
+    holder = []
+
+    def callback(data, info):
+        on_message(data, info)
+        sub = holder[0]
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            on_message(*taken)
+
+    holder.append(node.create_subscription(msg_type, topic, callback, qos, raw=True))
+    return holder[0]

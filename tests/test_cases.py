@@ -1,0 +1,127 @@
+"""``shaft-ros cases``: the five bags read back, the report tabulates every case, the orders match the spectra."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from shaft_ros.analysis.peaks import Peak
+from shaft_ros.analysis.run_data import load_run
+from shaft_ros.bag.reader import BagReader
+from shaft_ros.cases.catalog import DIRECTIONS, PAPER, SEGMENTS, Claim, build_cases
+from shaft_ros.cases.orders import ChannelOrders
+from shaft_ros.cases.pipeline import MAX_BAG_BYTES, generate
+from shaft_ros.cases.record import MANIFEST, CasesError, prepare_output
+from shaft_ros.cli import main
+
+DURATION, RATE, SETTLE = 8.0, 250.0, 2.0  # short: the whole pipeline in well under a minute
+TOPICS = {"/shaft/torsional", "/shaft/longitudinal", "/shaft/crank", "/shaft/rpm"}
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cases") / "bags"
+    return out, generate(out, DURATION, RATE, SETTLE)
+
+
+def test_every_bag_reads_back_with_its_topics_and_samples(made):
+    out, manifest = made
+    assert set(manifest["cases"]) == {c.name for c in build_cases()}
+    for name, case in manifest["cases"].items():
+        with BagReader(out / name) as bag:
+            assert bag.problems == []
+            assert set(bag.topics) == TOPICS
+            expected = round(case["duration_s"] * case["sample_rate_hz"])
+            assert {info.count for info in bag.topics.values()} == {expected}, name
+        assert 0 < case["bag_bytes"] <= MAX_BAG_BYTES
+    sweep = load_run(out / "sweep_60_130rpm", "/shaft/torsional")
+    assert sweep.speed_variation > 0.5  # the sweep really ramps 60 -> 130 rpm
+
+
+def test_report_has_a_row_per_steady_case_channel_and_the_figures_exist(made):
+    out, manifest = made
+    report = (out / "report.md").read_text()
+    for case in build_cases():
+        if case.is_sweep:
+            assert f"| {case.name}" in report
+            continue
+        for direction in DIRECTIONS:
+            for segment in SEGMENTS:
+                rows = [line for line in report.splitlines()
+                        if line.startswith(f"| {case.name} ") and f"| {direction} " in line and f"| {segment} " in line]
+                assert len(rows) == 1, (case.name, direction, segment)
+            png = out / f"{case.name}_{direction}.png"
+            assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"({png.name})" in report
+    for direction in DIRECTIONS:
+        assert (out / f"sweep_60_130rpm_waterfall_{direction}.png").stat().st_size > 10_000
+    assert manifest["command"] in (out / "README.md").read_text()
+
+
+def test_dominant_longitudinal_order_at_105_rpm_is_the_spectrum_maximum(made):
+    """The reported order is a real number, and an independent FFT of the bag's steady part peaks there."""
+    out, manifest = made
+    row = next(r for r in manifest["orders"]
+               if (r["case"], r["direction"], r["segment"]) == ("gas_105rpm", "longitudinal", "propeller_crank1"))
+    order = row["peaks"][0]["order"]
+    assert isinstance(order, float) and math.isfinite(order)
+    run = load_run(out / "gas_105rpm", "/shaft/longitudinal", start_s=SETTLE)
+    x = run.position[run.channel_index("propeller_crank1")]
+    revs = int(x.size / run.sample_rate_hz * 105 / 60)
+    x = x[: round(revs * run.sample_rate_hz * 60 / 105)]
+    amplitude = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(x.size)))
+    orders = np.arange(amplitude.size) / revs
+    band = (orders >= 0.5) & (orders <= 25)
+    top = orders[band][np.argmax(amplitude[band])]
+    assert abs(order - top) <= 1.0 / revs
+    # The first axial mode (10.74 Hz = order 6.14 at 105 rpm) makes order 6 the largest, as §4.2.1 says.
+    assert round(order) == 6
+
+
+def _orders(peaks, claim, small=None):
+    return ChannelOrders("c", "longitudinal", "propeller_crank1", "m", 105.0,
+                         tuple(Peak(o, o * 1.75, a) for o, a in peaks), small or {}, claim, 0.0)
+
+
+def test_verdicts_follow_the_stated_orders_largest_and_absent_orders():
+    claim = Claim("4.2.1", "q", orders=(1, 6, 13), largest=6)
+    assert _orders([(6.02, 3.0), (13.1, 2.0), (1.0, 1.0)], claim).verdict() == "agrees"
+    partly = _orders([(3.0, 3.0), (6.1, 2.0)], claim).verdict()
+    assert partly.startswith("partly") and "1, 13 not among" in partly and "largest at 3.0, paper 6" in partly
+    assert _orders([(2.0, 3.0), (4.0, 1.0)], claim).verdict().startswith("disagrees")
+    absent = Claim("4.3.1", "q", orders=(2,), absent=(4,))
+    assert _orders([(2.0, 1.0)], absent, {4: 0.05}).verdict() == "agrees"
+    assert "order 4 at 50 %" in _orders([(2.0, 1.0)], absent, {4: 0.5}).verdict()
+    assert _orders([(2.0, 1.0)], None).verdict() == "paper names no orders"
+    # Every claim refers to a real case, direction and segment.
+    names = {c.name for c in build_cases()}
+    assert all(k[0] in names and k[1] in DIRECTIONS and k[2] in SEGMENTS for k in PAPER)
+
+
+def test_foreign_output_directory_is_refused_unless_forced(tmp_path, capsys):
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep me")
+    assert main(["cases", "--out", str(foreign), "--duration", "8", "--settle", "2"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "not the output of a previous 'shaft-ros cases'" in err and "--force" in err
+    prepare_output(foreign, ["gas_105rpm"], force=True)
+    assert (foreign / "notes.txt").read_text() == "keep me"
+    assert json.loads((foreign / MANIFEST).read_text())["generator"] == "shaft-ros cases"
+    prepare_output(foreign, ["gas_105rpm"])  # now marked as ours: no --force needed
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(CasesError, match="not a directory"):
+        prepare_output(tmp_path / "file", [])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--duration", "5", "--settle", "4"], "leaves under 2 s"),
+    (["--settle", "-1"], "--settle must be zero or positive"),
+    (["--sample-rate", "300"], "sample_rate: 300 Hz needs a whole number"),
+])
+def test_bad_settings_fail_with_one_line_before_anything_is_written(tmp_path, capsys, argv, message):
+    out = tmp_path / "bags"
+    assert main(["cases", "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and err.count("\n") == 0
+    assert not out.exists()
