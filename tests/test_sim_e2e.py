@@ -14,6 +14,7 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -22,6 +23,7 @@ from std_srvs.srv import Trigger
 from shaft_ros import interfaces as I
 from shaft_ros.cli.sim import command
 from shaft_ros.node.sim_node import data_qos
+from shaft_ros.raw_subscription import create_draining_subscription
 
 RAMP_RATE = 20.0  # [rpm/s] fast enough for a short test
 TIMEOUT = 60.0  # [s] generous: the machine is shared
@@ -57,9 +59,11 @@ class Probe:
 
     def subscribe(self, topic, msg_type, qos=None):
         store = self.received.setdefault(topic, [])
-        # a deep reader queue (10 s) so a slow test process on a loaded machine still sees every sample
-        self.node.create_subscription(msg_type, topic, lambda m: store.append((time.time_ns(), m)),
-                                      qos or data_qos(10000.0))
+        # A deep reader queue (10 s), and all queued messages taken per executor wake-up, so this process keeps
+        # up with 4 kHz of messages on a loaded machine (one wake-up per message costs ~200 us in rclpy).
+        create_draining_subscription(
+            self.node, msg_type, topic, qos or data_qos(10000.0),
+            lambda data, info: store.append((time.time_ns(), deserialize_message(data, msg_type))))
         return store
 
     def spin_until(self, done, timeout=TIMEOUT, what="condition"):

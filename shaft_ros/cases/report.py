@@ -37,7 +37,7 @@ Each bag is a directory in the rosbag2 layout (`metadata.yaml` and one zstd-comp
 {topics}, one message per sample, stamped on the simulation clock. `torsional` carries the relative twist
 beta_i [rad] and its rate, `longitudinal` the relative axial displacement y_i [m] and its rate, for the six
 segments `propeller_crank1` ... `crank5_crank6`; `crank` the crank angle [rad] and speed [rad/s]; `rpm` the
-speed [rev/min]. The MCAP metadata record `run_parameters` holds every model value of the run.
+speed [rev/min]. The MCAP metadata record `shaft_ros.parameters` holds every model value of the run.
 
 {format_table(["bag", "load case", "preset", "overrides (`--set`)", "rpm", "duration [s]", "sample rate [Hz]", "size"], rows)}
 
