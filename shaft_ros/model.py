@@ -16,17 +16,13 @@ RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 _QUADRATURE_POINTS = 3600
 
 
-def _grid():
-    a = np.linspace(0.0, 2.0 * math.pi, _QUADRATURE_POINTS, endpoint=False)
-    return np.cos(a), np.sin(a)
-
-
 class Model:
     """Coefficient arrays of the compiled kernel, derived quantities, and energy of a state.
 
     Attributes: ``params`` (ShaftParams), ``coefficients`` (scalar vector, kernel.C_* layout),
     ``segments`` (6 x 5: k_t, k_l, k_c, c_t, c_l), ``masses`` (7 x 5: I_0, I_rot, m, 1/I_0, 1/m), ``cylinders``
-    (6 x 3: cos phase, sin phase, eq. (31) factor).
+    (6 x 3: cos phase, sin phase, eq. (31) factor), ``mean_engine_torque`` [N m] and
+    ``mean_slider_velocity_squared`` [m^2/rad^2], means over a revolution.
     """
 
     def __init__(self, params):
@@ -79,9 +75,11 @@ class Model:
         self.masses[:, K.M_INV_M] = 1.0 / mass
         # Exact slider-crank inertia I = I_rot + m_h (dy_B/da)^2, with I_rot chosen so the mean over a
         # revolution equals the paper's I_o; the propeller has no slider.
+        mean_torque, self.mean_slider_velocity_squared = K.cycle_means(c, self.cylinders, _QUADRATURE_POINTS)
         self.masses[:, K.M_IROT] = inertia
-        self.masses[1:, K.M_IROT] -= p.reciprocating_mass * self.mean_slider_velocity_squared()
-        c[K.C_MEAN_TORQUE] = self.mean_engine_torque()
+        self.masses[1:, K.M_IROT] -= p.reciprocating_mass * self.mean_slider_velocity_squared
+        # Engine mean torque at load scale 1 [N m]: the propeller's steady load when steady_load is set
+        c[K.C_MEAN_TORQUE] = self.mean_engine_torque = mean_torque
 
     @staticmethod
     def damping_coefficients(stiffness, inertia, ratio):
@@ -89,23 +87,6 @@ class Model:
         segment as a two-mass oscillator, c = 2 zeta sqrt(k mu), mu = m_i m_(i+1) / (m_i + m_(i+1))."""
         mu = inertia[:-1] * inertia[1:] / (inertia[:-1] + inertia[1:])
         return 2.0 * ratio * np.sqrt(stiffness * mu)
-
-    def mean_slider_velocity_squared(self):
-        """Mean over a revolution of (dy_B/da)^2 [m^2/rad^2]."""
-        lam, r = self.params.speed_ratio_lambda, self.params.crank_radius
-        return float(np.mean([K.slider_kinematics(ca, sa, lam, r)[0] ** 2 for ca, sa in zip(*_grid())]))
-
-    def mean_engine_torque(self):
-        """Mean torque of all cylinders over a revolution at load scale 1 [N m] (the gas force's share; the
-        reciprocating inertia torque averages to zero at steady speed)."""
-        c, cyl = self.coefficients, self.cylinders
-        total = 0.0
-        for ca, sa in zip(*_grid()):
-            for i in range(N_CYLINDERS):
-                ci = ca * cyl[i, K.Y_COS] - sa * cyl[i, K.Y_SIN]
-                si = sa * cyl[i, K.Y_COS] + ca * cyl[i, K.Y_SIN]
-                total += K.crank_loads(ci, si, 0.0, 0.0, 1.0, c)[0]
-        return total / _QUADRATURE_POINTS
 
     def potential_energy(self, state):
         """Elastic energy of the segments [J] for a state (24,) or states (n, 24)."""

@@ -23,8 +23,8 @@ def numpy_rhs(params, rpm):
     gas_c, thr_c = np.asarray(p.gas_force), np.asarray(p.propeller_thrust_force)
     scale = (rpm / p.rated_rpm) ** 2 if p.load_law == "propeller" else 1.0
     pl = kl * r * p.pin_length**2 / (8.0 * p.pin_bending_stiffness)
-    i_rot = inertia[1:] - mh * model.mean_slider_velocity_squared()
-    mean_torque = model.mean_engine_torque()
+    i_rot = inertia[1:] - mh * model.mean_slider_velocity_squared
+    mean_torque = model.mean_engine_torque
 
     def harmonics(coef, a):
         return coef[0] * np.cos(a) + coef[1] * np.cos(2 * a) + coef[2] * np.sin(a) + coef[3] * np.sin(2 * a)

@@ -83,7 +83,7 @@ def test_equivalent_longitudinal_force_factor_eq31():
 
 def test_mean_engine_torque_is_six_times_r_b1_over_2():
     # Only the b1 sin(a) term of eq. (35) times r sin(a) has a non-zero mean: 6 * 1.2 * 509476 / 2
-    assert Model(load_params()).mean_engine_torque() == pytest.approx(1834113.6, rel=1e-9)
+    assert Model(load_params()).mean_engine_torque == pytest.approx(1834113.6, rel=1e-9)
 
 
 def test_exact_inertia_has_the_papers_mean():

@@ -69,7 +69,7 @@ def run(args):
 
     smooth = params.replace(sign_smoothing=1e-3)
     reference = Stepper(smooth.replace(time_step=dt / 10), FS, RPM).run(n_case).states
-    rk4_time = _median_time(lambda: Stepper(smooth, FS, RPM).run(n_case), 3)
+    rk4_time = _median_time(lambda: Stepper(smooth, FS, RPM).run(n_case), 3)  # includes ~5 ms of Model set-up
     rk4_err = _error(Stepper(smooth, FS, RPM).run(n_case).states, reference)
 
     t_eval = np.arange(1, n_case + 1) / FS
@@ -90,19 +90,21 @@ def run(args):
     numpy_steps = numpy_n / FS / dt / numpy_time
     numpy_case_time = numpy_time * n_case / numpy_n
 
+    rk4_steps = case_s / dt / rk4_time
     rows = [
-        ["compiled RK4 (numba), default preset", f"{steps_per_s:,.0f}", f"{1 / (dt * steps_per_s) * 1:.3g} s/s",
-         f"{case_s / (rk4_time):.0f}x", f"{rk4_time:.3f}", f"{rk4_err:.1e}", "1"],
-        [f"scipy solve_ivp RK45 rtol={chosen[0]:g} (compiled rhs, {chosen[3]:,} evals)", "-", "-",
-         f"{case_s / chosen[1]:.1f}x", f"{chosen[1]:.3f}", f"{chosen[2]:.1e}", f"{chosen[1] / rk4_time:.0f}"],
-        ["plain-numpy RK4 (vectorised rhs)", f"{numpy_steps:,.0f}", "-", f"{case_s / numpy_case_time:.2f}x",
+        ["compiled RK4 (numba)", f"{rk4_steps:,.0f}", f"{case_s / rk4_time:.0f}x", f"{rk4_time:.3f}",
+         f"{rk4_err:.1e}", "1"],
+        [f"scipy solve_ivp RK45 rtol={chosen[0]:g} (compiled rhs, {chosen[3]:,} evals)", "-",
+         f"{case_s / chosen[1]:.1f}x", f"{chosen[1]:.3f}", f"{chosen[2]:.1e}", f"{chosen[1] / rk4_time:.1f}"],
+        ["plain-numpy RK4 (vectorised numpy rhs)", f"{numpy_steps:,.0f}", f"{case_s / numpy_case_time:.2f}x",
          f"{numpy_case_time:.2f}" + (" (scaled)" if numpy_n != n_case else ""), "same as RK4",
          f"{numpy_case_time / rk4_time:.0f}"],
     ]
-    print(f"\nshaft-ros bench: stepping kernel, time step {dt:g} s, {RPM:g} rpm, {case_s:g} s case with "
-          f"sign smoothing 1e-3 rad; medians\n")
-    print(format_table(["integrator", "steps/s", "wall per sim s", "real-time factor", "5 s case [s]"
-                        if not quick else "case [s]", "max error / RMS", "time ratio"], rows))
+    print(f"\nshaft-ros bench: stepping kernel, time step {dt:g} s, {RPM:g} rpm; one process, medians\n")
+    print(f"same case for all: {case_s:g} s with sign smoothing 1e-3 rad; error = max pointwise error / RMS "
+          f"against RK4 at dt/10\n")
+    print(format_table(["integrator", "steps/s", "real-time factor", f"{case_s:g} s case [s]", "max error / RMS",
+                        "time ratio"], rows))
     print()
     print(format_table(["figure", "value", "target"], [
         ["RK4 steps/s (compiled, exact sgn, default preset)", f"{steps_per_s:,.0f}", ">= 1,000,000"],
