@@ -1,6 +1,5 @@
 """The batch JointState decoder against rclpy's own serializer."""
 
-import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState

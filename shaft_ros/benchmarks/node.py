@@ -7,7 +7,6 @@ stamp grid error, lag = arrival time - stamp (p50, p99), and a sample-rate ladde
 node keeps up with without loss.
 """
 
-import os
 import signal
 import subprocess
 import time
@@ -21,6 +20,7 @@ from std_msgs.msg import Float64
 
 from shaft_ros import interfaces as I
 from shaft_ros.analysis.cdr_columns import decode_joint_states
+from shaft_ros.benchmarks.process import cpu_seconds
 from shaft_ros.benchmarks.table import format_table
 from shaft_ros.cli.sim import command as sim_command
 from shaft_ros.node.sim_node import NODE_NAME, data_qos
@@ -33,14 +33,6 @@ SUSTAINED_LAG = 1000.0  # [ms] largest lag of the node behind the wall clock at 
 NAMESPACE = "/bench"
 START_TIMEOUT = 30.0  # [s] for the node to start and be discovered
 DRAIN_TIMEOUT = 30.0  # [s] for the subscriber to receive the samples of the window
-_TICKS = os.sysconf("SC_CLK_TCK")
-
-
-def _cpu_seconds(pid):
-    """utime + stime [s] of process ``pid`` (fields 14 and 15 of /proc/pid/stat)."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / _TICKS
 
 
 class Receiver:
@@ -139,9 +131,9 @@ def measure(receiver, sample_rate, seconds):
             raise RuntimeError(f"no data from the node in {NAMESPACE} within {START_TIMEOUT:g} s")
         receiver.spin_until(lambda: False, 1.0)  # let every topic match before the window opens
         receiver.clear()
-        cpu0, wall0, start = _cpu_seconds(proc.pid), time.monotonic(), time.time_ns()
+        cpu0, wall0, start = cpu_seconds(proc.pid), time.monotonic(), time.time_ns()
         receiver.spin_until(lambda: False, seconds)
-        cpu = (_cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - wall0) * 100.0
+        cpu = (cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - wall0) * 100.0
         end = time.time_ns()
         receiver.spin_until(lambda: all(_last_stamp(receiver.received[t]) >= end for t in topics), DRAIN_TIMEOUT)
     finally:

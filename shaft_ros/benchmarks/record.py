@@ -5,7 +5,6 @@ rate on a reliable topic and counts what reached the file.
 """
 
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -123,45 +122,39 @@ def play_rate(bag):
 
 
 def bytes_per_hour(work, seconds):
-    """zstd bag size of the node's default output (1 kHz: torsional, longitudinal, crank, rpm), per hour."""
-    from rclpy.serialization import serialize_message
-    from std_msgs.msg import Float64
+    """zstd bag size [B/h] of the simulator's default output (default preset, 105 rpm, 1 kHz: torsional,
+    longitudinal, crank, rpm), written by the same SampleRecording that ``sim --record`` and ``simulate --out``
+    use, from a real batch run."""
+    from shaft_ros.bag.samples import SampleRecording
+    from shaft_ros.batch import run_chunks
+    from shaft_ros.params import load_params
 
-    from shaft_ros import interfaces
-    from shaft_ros.bag.writer import BagWriter
-
-    topics = {interfaces.TOPIC_TORSIONAL: 6, interfaces.TOPIC_LONGITUDINAL: 6, interfaces.TOPIC_CRANK: 1}
+    params = load_params()
     path = Path(work) / "hour"
-    with BagWriter(path) as w:
-        for name in topics:
-            w.add_topic(name, JOINT_STATE)
-        w.add_topic(interfaces.TOPIC_RPM, interfaces.TYPE_FLOAT64)
-        for i in range(int(seconds * 1000)):
-            t = i * 1_000_000
-            for name, joints in topics.items():
-                w.write(name, serialize_message(_joint_state(i, joints)), t, t)
-            w.write(interfaces.TOPIC_RPM, serialize_message(Float64(data=100 + math.sin(i * 1e-3))), t, t)
+    bag = SampleRecording(path, params, 1000.0, initial_rpm=105.0)
+    for chunk in run_chunks(params, 105.0, seconds):
+        bag.write_samples(chunk)
+    bag.close()
     size = sum(f.stat().st_size for f in path.glob("*.mcap"))
     return size * 3600 / seconds
 
 
 def run(args):
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
     quick = getattr(args, "quick", False)
     n, rate = (40_000, 20_000) if quick else (200_000, 25_000)
     with tempfile.TemporaryDirectory(prefix="shaft_bench_") as work:
         recorded, rec_rate, rec_mb = recorder_throughput(work, n, rate)
         w_rate, w_mb, bag = writer_throughput(work, n)
         p_rate = play_rate(bag)
-        per_hour = bytes_per_hour(work, 2 if quick else 10)
+        per_hour = bytes_per_hour(work, 5 if quick else 30)
     rows = [
         ("recorder process, zstd, JointState (6 joints) offered at", f"{rate} msgs/s", f"{n} sent"),
         ("recorder: messages recorded / lost", f"{recorded} / {n - recorded}", "zero loss" if recorded == n else "LOSS"),
         ("recorder: recorded rate", f"{rec_rate:,.0f} msgs/s", f"{rec_mb:.2f} MB/s"),
         ("BagWriter alone, zstd", f"{w_rate:,.0f} msgs/s", f"{w_mb:.1f} MB/s"),
         ("play --rate 0 (max), raw publish", f"{p_rate:,.0f} msgs/s", ""),
-        ("bag size of default node output (1 kHz, 4 topics), zstd", f"{per_hour / 1e6:,.0f} MB/h", ""),
+        ("bag size of the default node output (1 kHz, 4 topics), zstd", f"{per_hour / 1e6:,.0f} MB/h",
+         "from a simulated run"),
     ]
     print(format_table(("measure", "value", "note"), rows))
     return 0 if recorded == n else 1

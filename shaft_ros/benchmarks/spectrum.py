@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 
+from shaft_ros.benchmarks.process import cpu_seconds
 from shaft_ros.benchmarks.table import format_table
 
 FS = 1000.0
@@ -78,66 +79,56 @@ def waterfall_rows(minutes):
             ["  + PNG with Campbell lines", f"{png_s:.2f} s", ""]]
 
 
-def _cpu_seconds(pid):
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def live_row(seconds):
-    """CPU share of ``shaft-ros analyze`` (its own process) fed 1 kHz on the three topics by this process."""
+    """CPU share of ``shaft-ros analyze`` fed by ``shaft-ros sim`` at 1 kHz (each its own process), and the
+    spectrum updates this process received from it over ``seconds`` [s] (it keeps up if none is missing)."""
     import rclpy
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import Float64MultiArray
 
-    from shaft_ros.interfaces import SEGMENT_NAMES, TOPIC_CRANK, TOPIC_LONGITUDINAL, TOPIC_TORSIONAL
+    from shaft_ros.analysis.node import spectrum_topic
+    from shaft_ros.cli.sim import command as sim_command
+    from shaft_ros.interfaces import SEGMENT_NAMES
 
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 200)))
-    os.environ.update(env)
-    node_proc = subprocess.Popen([sys.executable, "-c", "from shaft_ros.cli import main; raise SystemExit(main())",
-                                  "analyze", "--ros-args", "-p", "window_s:=10.0", "-p", "update_hz:=2.0"], env=env)
-    rclpy.init()
+    update_hz = 2.0
+    sim = subprocess.Popen(sim_command("--ros-args", "--log-level", "warn"), stdout=subprocess.DEVNULL)
+    analyze = subprocess.Popen([sys.executable, "-m", "shaft_ros.cli", "analyze", "--ros-args", "-p", "window_s:=10.0",
+                                "-p", f"update_hz:={update_hz}", "--log-level", "warn"], stdout=subprocess.DEVNULL)
+    context = rclpy.Context()
+    rclpy.init(context=context)
     try:
-        node = rclpy.create_node("bench_spectrum_source")
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        pubs = [node.create_publisher(JointState, t, qos) for t in (TOPIC_TORSIONAL, TOPIC_LONGITUDINAL, TOPIC_CRANK)]
-        deadline = time.monotonic() + 20
-        while any(p.get_subscription_count() == 0 for p in pubs) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        vib = JointState(name=list(SEGMENT_NAMES), velocity=[0.0] * 6, effort=[0.0] * 6)
-        crank = JointState(name=["crankshaft"], velocity=[11.0])
-        cpu0, wall0, sent = _cpu_seconds(node_proc.pid), time.monotonic(), 0
-        while (now := time.monotonic()) - wall0 < seconds:
-            due = int((now - wall0) * FS)
-            for i in range(sent, due):
-                theta = 11.0 * i / FS
-                stamp = vib.header.stamp
-                stamp.sec, stamp.nanosec = divmod(i * 1_000_000, 1_000_000_000)
-                crank.header.stamp = stamp
-                vib.position = [1e-4 * np.cos(6 * theta + c) for c in range(6)]
-                crank.position = [theta % (2 * np.pi)]
-                pubs[0].publish(vib)
-                pubs[1].publish(vib)
-                pubs[2].publish(crank)
-            sent = max(sent, due)
-            time.sleep(0.001)
-        cpu = _cpu_seconds(node_proc.pid) - cpu0
+        node = rclpy.create_node("bench_spectrum_listener", context=context)
+        updates = []
+        node.create_subscription(Float64MultiArray, spectrum_topic("longitudinal", SEGMENT_NAMES[0]),
+                                 lambda m: updates.append(time.monotonic()), 10)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        end = time.monotonic() + 60.0
+        while not updates and time.monotonic() < end:  # the first spectrum needs a full window
+            executor.spin_once(timeout_sec=0.1)
+        updates.clear()
+        cpu0, wall0 = cpu_seconds(analyze.pid), time.monotonic()
+        while time.monotonic() - wall0 < seconds:
+            executor.spin_once(timeout_sec=0.1)
+        cpu = cpu_seconds(analyze.pid) - cpu0
         wall = time.monotonic() - wall0
     finally:
-        node_proc.send_signal(signal.SIGINT)
-        try:
-            node_proc.wait(10)
-        except subprocess.TimeoutExpired:
-            node_proc.kill()
-            node_proc.wait()
-        rclpy.try_shutdown()
-    return [f"live analyze node, 3 topics at 1 kHz for {wall:.0f} s ({sent / wall:.0f} msg/s each)",
-            f"{100 * cpu / wall:.1f} % of one core", "< 100 % (one core)"]
+        for proc in (analyze, sim):
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        context.try_shutdown()
+    return [[f"live analyze node beside the sim node at 1 kHz (3 topics), {wall:.0f} s", f"{100 * cpu / wall:.1f} % of one core",
+             "< 100 % (one core)"],
+            ["  spectrum updates received / expected", f"{len(updates)} / {int(wall * update_hz)}", "none missing"]]
 
 
 def run(args):
     quick = getattr(args, "quick", False)
     hours = 1 / 6 if quick else 1.0
-    rows = offline_rows(hours) + [decode_row(hours)] + waterfall_rows(10.0) + [live_row(5.0 if quick else 20.0)]
+    rows = offline_rows(hours) + [decode_row(hours)] + waterfall_rows(10.0) + live_row(5.0 if quick else 20.0)
     print(format_table(["spectrum benchmark", "measured", "target"], rows))
     return 0

@@ -1,6 +1,7 @@
 """``shaft-ros bench``: print benchmark tables. Without a flag, the stepping kernel."""
 
 import importlib
+import os
 
 SUITES = {
     "kernel": "stepping kernel vs scipy solve_ivp and a numpy RK4 (default)",
@@ -19,6 +20,9 @@ def add_arguments(parser):
 
 
 def run(args):
+    # Benchmarks send DDS traffic only on this machine, in a domain of their own unless one is given.
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
     chosen = [n for n in SUITES if n != "kernel" and getattr(args, n, False)]
     if args.all:
         chosen = list(SUITES)

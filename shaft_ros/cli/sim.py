@@ -12,7 +12,7 @@ STATUS_PERIOD = 0.25  # [s] between refreshes of the terminal status line
 
 def add_arguments(parser):
     parser.add_argument("--preset", help="model preset (default: default)")
-    parser.add_argument("--param-file", metavar="FILE", help="YAML parameter file applied over the preset")
+    parser.add_argument("--params-file", metavar="YAML", help="YAML parameter file applied over the preset")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="model override, repeatable (e.g. --set gas=false)")
     parser.add_argument("--rpm", type=float, help="initial speed [rev/min] (default 105)")
@@ -35,7 +35,7 @@ def parameter_overrides(args):
     """rclpy Parameters for the options the user gave."""
     from rclpy.parameter import Parameter
 
-    given = {"preset": args.preset, "param_file": args.param_file, "overrides": args.set or None,
+    given = {"preset": args.preset, "param_file": args.params_file, "overrides": args.set or None,
              "initial_rpm": args.rpm, "sample_rate": args.sample_rate,
              "real_time_factor": args.real_time_factor, "duration": args.duration}
     return [Parameter(name, value=value) for name, value in given.items() if value is not None]
