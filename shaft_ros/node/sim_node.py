@@ -101,7 +101,9 @@ class SimNode(Node):
         mode = (f"{self.config.real_time_factor:g} x real time" if self.pacer.paced else "as fast as possible")
         self.get_logger().info(
             f"{self.config.params.preset} model at {self.config.sample_rate:g} Hz, {mode}, "
-            f"{self.stepper.rpm:g} rpm (max {self.config.params.max_rpm:g})")
+            f"{self.stepper.rpm:g} rpm (max {self.config.params.max_rpm:g}); publishing "
+            f"{', '.join(pub.topic_name for pub in self._data_publishers.values())} and /diagnostics; "
+            f"speed set points [rev/min] on {self._speed_subscription.topic_name}")
 
     @property
     def sim_time(self):
