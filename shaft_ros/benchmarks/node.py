@@ -157,7 +157,7 @@ def _sustained(result):
 
 
 def run(args):
-    main_seconds = QUICK_SECONDS if args.quick else MAIN_SECONDS
+    main_seconds = args.seconds or (QUICK_SECONDS if args.quick else MAIN_SECONDS)
     ladder_seconds = QUICK_LADDER_SECONDS if args.quick else LADDER_SECONDS
     receiver = Receiver((I.TOPIC_TORSIONAL, I.TOPIC_LONGITUDINAL, I.TOPIC_CRANK, I.TOPIC_RPM))
     try:
