@@ -5,7 +5,7 @@ import os
 import pytest
 from mcap.writer import Writer
 
-from bag_helpers import cli, samples
+from bag_helpers import cli, joint_state, samples
 from shaft_ros.bag.reader import BagReader
 from shaft_ros.bag.recover import recover
 from shaft_ros.bag.writer import BagWriter
@@ -86,3 +86,55 @@ def test_corrupted_chunk_is_reported_and_skipped(tmp_path, good):
         got = [m.data for m in r.messages()]
         assert 0 < len(got) < N and set(got) <= set(data)
         assert any("damaged" in p for p in r.problems)
+
+
+# A full disk, made without root: a file-size limit makes write() fail with EFBIG as ENOSPC would.
+FULL_DISK = """
+import resource, signal, sys
+sys.path.insert(0, {tests!r})
+from bag_helpers import samples
+from shaft_ros.bag.errors import BagError
+from shaft_ros.bag.writer import BagWriter
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (400_000, 400_000))
+data = samples(1000)
+w = BagWriter({path!r}, compression="none", flush_interval_s=0.0)
+w.add_topic("/x", "sensor_msgs/msg/JointState")
+for rounds in range(100):
+    for i, d in enumerate(data):
+        try:
+            w.write("/x", d, rounds * 1000 + i, rounds * 1000 + i)
+        except BagError as exc:
+            print(exc)
+            sys.exit(0)
+sys.exit("the size limit was never reached")
+"""
+
+
+def test_full_disk_gives_a_clear_error_and_keeps_what_was_written(tmp_path):
+    import subprocess
+    import sys
+
+    bag = tmp_path / "full"
+    script = FULL_DISK.format(tests=os.path.dirname(__file__), path=str(bag))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    message = proc.stdout.strip()
+    assert "write failed (File too large)" in message and "shaft-ros bag recover" in message
+    fixed = recover(bag / "full_0.mcap", tmp_path / "fixed")
+    with BagReader(fixed.output) as r:
+        got = [m.data for m in r.messages()]
+    # compared decoded: CDR padding bytes are not defined, so two serializations of one message may differ
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    assert len(got) > 500
+    for i, data in enumerate(got):
+        assert list(deserialize_message(data, JointState).position) == list(joint_state(i % 1000).position)
+
+
+def test_unwritable_path_is_a_one_line_error(tmp_path):
+    (tmp_path / "file").write_text("not a directory")
+    proc = cli("record", "-o", str(tmp_path / "file" / "bag"), "--all")
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+    assert "cannot create bag directory" in proc.stderr and "Traceback" not in proc.stderr
