@@ -1,9 +1,26 @@
 """``shaft-ros record``: record topics into a rosbag2 MCAP bag until SIGINT or SIGTERM."""
 
 import sys
+import time
 
 from shaft_ros.bag.writer import COMPRESSIONS
 from shaft_ros.cli import CliError
+
+
+STATUS_PERIOD = 0.5  # [s] between refreshes of the terminal status line
+
+
+def _status_printer(node, writer):
+    """A timer callback that rewrites one stderr line: topics recorded, messages, mean rate since start."""
+    start = time.monotonic()
+
+    def show():
+        count = writer.message_count
+        rate = count / max(time.monotonic() - start, 1e-9)
+        print(f"\rrecording {len(node.recorded_topics)} topics: {count} messages, {rate:,.0f} msg/s\033[K",
+              end="", file=sys.stderr, flush=True)
+
+    return show
 
 
 def add_arguments(parser):
@@ -33,6 +50,8 @@ def run(args):
         node = Recorder(writer, None if args.all else args.topics)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        if sys.stderr.isatty():
+            node.create_timer(STATUS_PERIOD, _status_printer(node, writer))
         try:
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
@@ -40,5 +59,6 @@ def run(args):
     finally:
         writer.close()
         rclpy.try_shutdown()
-    print(f"{args.output}: {writer.message_count} messages", file=sys.stderr)
+    print(f"\n{args.output}: {writer.message_count} messages" if sys.stderr.isatty() else
+          f"{args.output}: {writer.message_count} messages", file=sys.stderr)
     return 0
