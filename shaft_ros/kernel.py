@@ -248,10 +248,10 @@ def bad_component(s, c):
 
 
 @jit
-def rk4_step(s, tau, h, phi0, om0, alpha, cp0, sp0, c, seg, mas, cyl, out, work, ext, torque, force,
+def rk4_step(s, tau, h, om0, alpha, cp0, sp0, c, seg, mas, cyl, out, work, ext, torque, force,
              fix_i=-1, fix_sign=0.0):
     """One RK4 step of length h [s] from state s at time tau [s] after the start of the outer step, where the
-    crankshaft was at phi0 [rad] (cos, sin = cp0, sp0), om0 [rad/s], constant acceleration alpha [rad/s^2].
+    crankshaft angle had cosine and sine cp0, sp0, at speed om0 [rad/s], constant acceleration alpha [rad/s^2].
     Result in out. work: (4, 24) and ext: (3, 3, 7) scratch; fix_i, fix_sign as in segment_loads.
     The loads do not depend on the state, so the two midpoint stages share one evaluation."""
     k1, k2, k3, tmp = work[0], work[1], work[2], work[3]
@@ -340,7 +340,7 @@ def advance(s, kin, step, n_samples, decim, dt, c, seg, mas, cyl, out):
             tau = 0.0
             for split in range(MAX_SPLITS + 1):
                 h = dt - tau
-                rk4_step(s, tau, h, phi, omega, alpha, cp, sp, c, seg, mas, cyl, trial, work, ext, torque, force)
+                rk4_step(s, tau, h, omega, alpha, cp, sp, c, seg, mas, cyl, trial, work, ext, torque, force)
                 if not locate or split == MAX_SPLITS:
                     break
                 seg_i, x = first_crossing(s, trial, h)
@@ -349,14 +349,14 @@ def advance(s, kin, step, n_samples, decim, dt, c, seg, mas, cyl, out):
                 # The trial integrated across the jump of sgn and is only first-order accurate there; locate
                 # the crossing on the continuation of the old side instead, which is smooth.
                 old_sign = math.copysign(1.0, s[2 * seg_i])
-                rk4_step(s, tau, h, phi, omega, alpha, cp, sp, c, seg, mas, cyl, cur, work, ext, torque, force,
+                rk4_step(s, tau, h, omega, alpha, cp, sp, c, seg, mas, cyl, cur, work, ext, torque, force,
                          seg_i, old_sign)
                 seg_c, x_c = first_crossing(s, cur, h)
                 if seg_c == seg_i:
                     x = x_c
                 if x * h < 1e-6 * dt or x > 1.0 - 1e-6:
                     break
-                rk4_step(s, tau, x * h, phi, omega, alpha, cp, sp, c, seg, mas, cyl, cur, work, ext, torque, force,
+                rk4_step(s, tau, x * h, omega, alpha, cp, sp, c, seg, mas, cyl, cur, work, ext, torque, force,
                          seg_i, old_sign)
                 # Land on the far side of the crossing (the landing is within ~1e-9 h of it), so that the
                 # rest of the step sees the new sign of beta from its first stage on.

@@ -264,13 +264,14 @@ def from_dict(data, preset="custom"):
     return ShaftParams(**values)
 
 
-def load_params(preset="default", file=None, overrides=(), allow_unstable=None):
+def load_params(preset="default", file=None, overrides=(), allow_unstable=None, base=None):
     """Resolve a parameter set: preset, then a YAML file (which may name its own ``base`` preset), then overrides.
 
     ``overrides`` are ``key=value`` strings or (key, value) pairs. ``allow_unstable`` (if not None) wins over
-    the other sources. Raises ParameterError with a message naming the field and the rule.
+    the other sources. ``base``: a complete parameter dict (e.g. a recorded run's) used instead of the preset.
+    Raises ParameterError with a message naming the field and the rule.
     """
-    data = _preset_dict(preset)
+    data = _preset_dict(preset) if base is None else dict(base)
     if file is not None:
         path = Path(file)
         try:
@@ -284,4 +285,4 @@ def load_params(preset="default", file=None, overrides=(), allow_unstable=None):
     if allow_unstable is not None:
         data["allow_unstable"] = bool(allow_unstable)
     data.setdefault("preset", preset)
-    return from_dict(data, preset)
+    return from_dict(data, data["preset"])

@@ -52,3 +52,14 @@ def test_bad_input_gives_one_line(args, message):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_a_recorded_run_is_re_made_from_its_bag(tmp_path):
+    first, again = tmp_path / "first.csv", tmp_path / "again.csv"
+    bag = tmp_path / "run"
+    shaft_ros("simulate", "--duration", "0.3", "--set", "gas=false", "--set", "damping_ratio_axial=0.05",
+              "--out", str(bag), "--csv", str(first))
+    recorded = json.loads(shaft_ros("params", "--from-bag", str(bag), "--json").stdout)
+    assert recorded["gas"] is False and recorded["damping_ratio_axial"] == 0.05
+    shaft_ros("simulate", "--duration", "0.3", "--from-bag", str(bag), "--csv", str(again))
+    assert first.read_text() == again.read_text()

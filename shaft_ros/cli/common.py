@@ -5,6 +5,8 @@ from shaft_ros.params import load_params
 
 def add_model_arguments(parser):
     parser.add_argument("--preset", default="default", help="parameter preset (default, paper)")
+    parser.add_argument("--from-bag", metavar="BAG",
+                        help="start from the parameter set recorded in a bag (instead of a preset), to re-make a run")
     parser.add_argument("--params-file", metavar="YAML", help="YAML parameter file applied over the preset")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
                         help="override one parameter (value in YAML: 1e8, true, [1, 2, 3]); repeatable")
@@ -13,4 +15,17 @@ def add_model_arguments(parser):
 
 
 def params_from_args(args):
-    return load_params(args.preset, args.params_file, args.overrides, allow_unstable=args.allow_unstable or None)
+    allow = args.allow_unstable or None
+    if args.from_bag is None:
+        return load_params(args.preset, args.params_file, args.overrides, allow_unstable=allow)
+    from shaft_ros.bag.metadata import RUN_PARAMETERS_RECORD
+    from shaft_ros.bag.reader import BagReader
+    from shaft_ros.bag.samples import params_from_record
+    from shaft_ros.cli import CliError
+
+    with BagReader(args.from_bag) as bag:
+        record = bag.metadata(RUN_PARAMETERS_RECORD)
+    if record is None:
+        raise CliError(f"{args.from_bag}: no {RUN_PARAMETERS_RECORD} record (not written by shaft_ros)")
+    return load_params(file=args.params_file, overrides=args.overrides, allow_unstable=allow,
+                       base=params_from_record(record).to_dict())
