@@ -9,6 +9,9 @@ import argparse
 import importlib
 import sys
 
+DESCRIPTION = ("simulate, record, replay and analyse the nonlinear torsional-longitudinal model of a marine "
+               "propeller shafting on ROS 2 (Jazzy)")
+
 # name -> (module, one-line help)
 COMMANDS = {
     "sim": ("shaft_ros.cli.sim", "run the real-time simulation node"),
@@ -38,7 +41,7 @@ def _split_ros_args(argv):
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(prog="shaft-ros", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="shaft-ros", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
