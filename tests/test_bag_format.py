@@ -1,5 +1,6 @@
 """Files written by BagWriter read back, byte for byte, with our reader and with independent decoders."""
 
+import numpy as np
 import pytest
 import yaml
 from mcap.reader import make_reader
@@ -134,3 +135,35 @@ def test_writer_rejects_bad_input(tmp_path):
             w.write("/nope", b"", 0, 0)
         with pytest.raises(BagError, match="not_a_pkg"):
             w.add_topic("/x", "not_a_pkg/msg/Thing")
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_message_matrices_equal_the_messages_and_fall_back_when_they_cannot(tmp_path, compression):
+    from rclpy.serialization import serialize_message
+
+    fixed = samples(3000)
+    varying = [serialize_message(JointState(name=["a"] * (1 + i % 3))) for i in range(300)]
+    path = tmp_path / "mixed"
+    with BagWriter(path, compression=compression, max_size_bytes=40_000) as w:  # several split files
+        w.add_topic("/fixed", "sensor_msgs/msg/JointState")
+        w.add_topic("/varying", "sensor_msgs/msg/JointState")
+        for i, d in enumerate(fixed):
+            w.write("/fixed", d, 1000 + i, 1000 + i)
+            if i % 10 == 0:
+                w.write("/varying", varying[i // 10], 1000 + i, 1000 + i)
+    with BagReader(path) as r:
+        assert len(r.files) > 1
+        bulk = r.message_matrices(["/fixed", "/varying"], start_ns=1500, end_ns=2999)
+        assert bulk["/varying"] is None  # sizes differ: read one by one instead
+        times = np.concatenate([t for t, _ in bulk["/fixed"]])
+        rows = np.concatenate([m for _, m in bulk["/fixed"]])
+        expected = [m for m in r.messages(topics=["/fixed"], start_ns=1500, end_ns=2999)]
+        assert times.tolist() == [m.log_time_ns for m in expected]
+        assert [bytes(row) for row in rows] == [m.data for m in expected]
+    # no index (a file cut short): the fast path declines, the per-message path reads what is there
+    cut = tmp_path / "cut.mcap"
+    first = sorted(path.glob("*.mcap"))[0].read_bytes()
+    cut.write_bytes(first[: len(first) * 3 // 4])
+    with BagReader(cut) as r:
+        assert r.message_matrices(["/fixed"]) == {"/fixed": None}
+        assert len(list(r.messages())) > 0

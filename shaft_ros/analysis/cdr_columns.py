@@ -9,6 +9,7 @@ import struct
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from shaft_ros.analysis import AnalysisError
 
@@ -76,24 +77,42 @@ def _layout(data):
     return _Layout(endian, len(data), tuple(names), tuple((_HEADER + a, _HEADER + b) for a, b in fixed), tuple(arrays))
 
 
+@njit(cache=True)
+def _rows_match(raw, ranges):
+    """Whether every row of ``raw`` (n, size) holds row 0's bytes in each [start, stop) of ``ranges``."""
+    for i in range(1, raw.shape[0]):
+        for r in range(ranges.shape[0]):
+            for k in range(ranges[r, 0], ranges[r, 1]):
+                if raw[i, k] != raw[0, k]:
+                    return False
+    return True
+
+
+def _matrix(messages, size=None):
+    """``messages`` (a sequence of bytes, or already an (n, size) uint8 matrix) as one (n, size) uint8 matrix."""
+    if isinstance(messages, np.ndarray):
+        return messages
+    size = len(messages[0]) if size is None else size
+    if any(len(m) != size for m in messages):
+        raise AnalysisError("messages change size midway (joint names or array lengths changed)")
+    return np.frombuffer(b"".join(messages), dtype=np.uint8).reshape(len(messages), size)
+
+
 def decode_joint_states(messages):
-    """Decode a sequence of serialized JointState ``messages`` (bytes) sharing one layout.
+    """Decode serialized JointState ``messages`` sharing one layout: a sequence of bytes, or the (n, size)
+    uint8 matrix of BagReader.message_matrix.
 
     Raises AnalysisError if the messages change joint names, frame_id or array lengths midway.
     """
-    if not messages:
+    if not len(messages):
         raise AnalysisError("no JointState messages to decode")
-    layout = _layout(messages[0])
-    if any(len(m) != layout.size for m in messages):
-        raise AnalysisError("JointState messages change size midway (joint names or array lengths changed)")
-    raw = np.frombuffer(b"".join(messages), dtype=np.uint8).reshape(len(messages), layout.size)
-    fixed = np.zeros(layout.size, dtype=bool)
-    for start, stop in layout.fixed:
-        fixed[start:stop] = True
-    if not np.array_equal(raw[:, fixed], np.broadcast_to(raw[0, fixed], (raw.shape[0], int(fixed.sum())))):
+    raw = _matrix(messages)
+    layout = _layout(raw[0].tobytes())
+    if not _rows_match(raw, np.array(layout.fixed, np.int64).reshape(-1, 2)):
         raise AnalysisError("JointState messages change joint names or frame_id midway")
     stamp = raw[:, _HEADER : _HEADER + 8].copy().view(layout.endian + "u4")
-    columns = [raw[:, o : o + 8 * c].copy().view(layout.endian + "f8").astype(float) for o, c in layout.arrays]
+    columns = [raw[:, o : o + 8 * c].copy().view(layout.endian + "f8").astype(float, copy=False)
+               for o, c in layout.arrays]
     return JointStateColumns(
         stamp[:, 0].astype(np.int64) * 1_000_000_000 + stamp[:, 1].astype(np.int64),
         layout.names,
@@ -102,11 +121,11 @@ def decode_joint_states(messages):
 
 
 def decode_float64(messages):
-    """Values (n,) of serialized std_msgs/Float64 ``messages``."""
-    if not messages or any(len(m) != 12 for m in messages):
+    """Values (n,) of serialized std_msgs/Float64 ``messages`` (sequence of bytes or (n, 12) uint8 matrix)."""
+    if not len(messages) or (messages.shape[1] if isinstance(messages, np.ndarray) else len(messages[0])) != 12:
         raise AnalysisError("not a sequence of std_msgs/Float64 messages")
-    endian = _ENCAPSULATION.get(bytes(messages[0][:2]))
+    raw = _matrix(messages, 12)
+    endian = _ENCAPSULATION.get(raw[0, :2].tobytes())
     if endian is None:
-        raise AnalysisError(f"not a plain-CDR message (encapsulation {bytes(messages[0][:4]).hex()})")
-    raw = np.frombuffer(b"".join(messages), dtype=np.uint8).reshape(len(messages), 12)
+        raise AnalysisError(f"not a plain-CDR message (encapsulation {raw[0, :4].tobytes().hex()})")
     return raw[:, _HEADER:].copy().view(endian + "f8")[:, 0].astype(float)

@@ -65,7 +65,33 @@ def uniform_rate(t, what):
 
 
 def _collect(bag, decoders, start_ns, end_ns):
-    """Per topic, a list of (decoded chunk, log times [ns]) in the time range; chunked so an hour of data is held once."""
+    """Per topic, a list of (decoded chunk, log times [ns]) in the time range.
+
+    Each topic is read at once as a byte matrix where the bag allows it (indexed, one message size); the
+    rest one message at a time, in batches of CHUNK so an hour of data is held once.
+    """
+    out, slow = {}, {}
+    chunks = sum(len(f.chunks) for f in bag.files)
+    with Progress(chunks, "reading bag", unit=" chunks") as bar:
+        done = [0]
+
+        def advance():
+            done[0] += 1
+            bar.update(done[0])
+
+        for topic, bulk in bag.message_matrices(list(decoders), start_ns, end_ns, advance).items():
+            if bulk is None:
+                slow[topic] = decoders[topic]
+            else:
+                # decoded chunk by chunk: the columns are half the size of the raw bytes
+                out[topic] = [(decoders[topic](raw), times) for times, raw in bulk if len(times)]
+    if slow:
+        out.update(_collect_one_by_one(bag, slow, start_ns, end_ns))
+    return out
+
+
+def _collect_one_by_one(bag, decoders, start_ns, end_ns):
+    """_collect's path for damaged or unindexed files and changing message sizes."""
     pending = {t: ([], []) for t in decoders}
     out = {t: [] for t in decoders}
 
@@ -109,7 +135,9 @@ def load_run(path, topic="/" + TOPIC_LONGITUDINAL, start_s=None, end_s=None):
         origin_ns = first.log_time_ns
         start_ns = None if start_s is None else origin_ns + int(start_s * 1e9)
         end_ns = None if end_s is None else origin_ns + int(end_s * 1e9)
-        decoders = {topic: decode_joint_states, crank: decode_joint_states, rpm_topic: decode_float64}
+        # /shaft/rpm is only the fallback for a bag without the crank
+        speed_topic = (crank, decode_joint_states) if crank in bag.topics else (rpm_topic, decode_float64)
+        decoders = dict([(topic, decode_joint_states), speed_topic])
         decoded = _collect(bag, {t: d for t, d in decoders.items() if t in bag.topics}, start_ns, end_ns)
     cols = [c for c, _ in decoded[topic]]
     if not cols:

@@ -105,7 +105,9 @@ def time_order_spectrum(x, sample_rate_hz, shaft_hz, window_name="hann", whole_r
     if revolutions < 1.0:
         raise AnalysisError(f"the record covers {revolutions:.3g} revolutions; at least one is needed for an order spectrum")
     if whole_revolutions:
-        x = x[: int(round(np.floor(revolutions) * sample_rate_hz / shaft_hz))]
+        # The margin keeps a record of exactly k revolutions at k when the measured speed is off in its last
+        # digits; cutting one sample more would give an FFT length with large prime factors, 5x slower.
+        x = x[: int(round(np.floor(revolutions + 1e-6) * sample_rate_hz / shaft_hz))]
     freqs, amplitude, mean = amplitude_spectrum(x, sample_rate_hz, window_name)
     return Spectrum(freqs / shaft_hz, amplitude, float(shaft_hz), float(mean), window_name, "fft")
 

@@ -9,12 +9,13 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from shaft_ros.bag import metadata, qos
+from shaft_ros.bag import bulk, metadata, qos
 from shaft_ros.bag.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -336,6 +337,33 @@ class BagReader:
             if ids:
                 streams.append(f.messages(ids, lo, hi))
         return heapq.merge(*streams, key=lambda m: m.log_time_ns)
+
+    def message_matrices(self, topics, start_ns=None, end_ns=None, on_chunk=lambda: None):
+        """Every message of each of ``topics`` with log time in [start_ns, end_ns], as byte matrices:
+        {topic: list of (log times [ns] (n,) int64, payloads (n, size) uint8)}, one pair per chunk, in file
+        and chunk order (sort by time across pairs if files overlap); ``on_chunk()`` is called per chunk read.
+
+        The fast path for analysis (see bulk.py). A topic maps to None when it does not apply (messages of
+        more than one size); all map to None for a file without an index or with a damaged chunk, and
+        ``messages()`` then reads them one by one.
+        """
+        lo = 0 if start_ns is None else start_ns
+        hi = np.iinfo(np.int64).max if end_ns is None else end_ns
+        parts = {t: [] for t in topics}
+        for f in self.files:
+            ids = {cid: ch.topic for cid, ch in f.channels.items() if ch.topic in parts}
+            if not ids:
+                continue
+            if not f.indexed or len(set(ids.values())) < len(ids):
+                return dict.fromkeys(topics)
+            try:
+                found = bulk.channel_matrices(f._stream, f.chunks, list(ids), lo, hi, on_chunk)
+            except ValueError:
+                return dict.fromkeys(topics)
+            for cid, part in found.items():
+                if parts[ids[cid]] is not None:
+                    parts[ids[cid]] = None if part is None else parts[ids[cid]] + part
+        return parts
 
     def verify(self):
         """Decompress and CRC-check every indexed chunk, so ``problems`` also lists damage the index hides."""

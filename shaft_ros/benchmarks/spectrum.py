@@ -47,22 +47,6 @@ def offline_rows(hours):
     ]
 
 
-def decode_row(hours):
-    from rclpy.serialization import serialize_message
-    from sensor_msgs.msg import JointState
-
-    from shaft_ros.analysis.cdr_columns import decode_joint_states
-    from shaft_ros.interfaces import SEGMENT_NAMES
-
-    msg = JointState(name=list(SEGMENT_NAMES), position=[0.1] * 6, velocity=[0.2] * 6, effort=[0.3] * 6)
-    batch = [serialize_message(msg)] * 100_000
-    seconds, _ = _timed(lambda: decode_joint_states(batch))
-    # An hour: two vibration topics and the crank, 3 600 000 messages each.
-    hour_s = seconds / len(batch) * 3 * 3600 * FS * hours
-    return [f"decode JointState CDR ({len(batch) / seconds / 1e6:.1f} M msg/s), 3 topics x {hours * 60:g} min",
-            f"{hour_s:.2f} s", "(bag reading excluded)"]
-
-
 def waterfall_rows(minutes):
     import tempfile
 
@@ -123,12 +107,42 @@ def live_row(seconds):
         context.try_shutdown()
     return [[f"live analyze node beside the sim node at 1 kHz (3 topics), {wall:.0f} s", f"{100 * cpu / wall:.1f} % of one core",
              "< 100 % (one core)"],
-            ["  spectrum updates received / expected", f"{len(updates)} / {int(wall * update_hz)}", "none missing"]]
+            ["  spectrum updates received / expected between the first and the last",
+             f"{len(updates)} / {round((updates[-1] - updates[0]) * update_hz) + 1 if updates else '?'}",
+             "none missing"]]
+
+
+def bag_row(hours):
+    """End to end from a recording: ``hours`` of the simulator's 1 kHz output written to a bag (not timed),
+    then one vibration topic (6 channels) loaded and its spectra computed, as ``shaft-ros spectrum`` does."""
+    import tempfile
+
+    from shaft_ros.analysis.run_data import load_run
+    from shaft_ros.analysis.run_spectrum import channel_spectra
+    from shaft_ros.bag.samples import SampleRecording
+    from shaft_ros.batch import run_chunks
+    from shaft_ros.params import load_params
+
+    params = load_params()
+    with tempfile.TemporaryDirectory(prefix="shaft_bench_") as tmp:
+        path = os.path.join(tmp, "run")
+        bag = SampleRecording(path, params, FS, initial_rpm=105.0)
+        for chunk in run_chunks(params, 105.0, hours * 3600.0, chunk=10.0):
+            bag.write_samples(chunk)
+        bag.close()
+        size = sum(os.path.getsize(os.path.join(path, f)) for f in os.listdir(path))
+        load_s, run = _timed(lambda: load_run(path))
+        spectra_s, _ = _timed(lambda: channel_spectra(run, list(run.names)))
+    label = f"{hours * 60:g} min bag ({size / 1e9:.2f} GB)"
+    return [[f"from a {label}: load /shaft/longitudinal + /shaft/crank", f"{load_s:.2f} s", ""],
+            [f"  + spectra of its 6 channels (total {load_s + spectra_s:.2f} s)", f"{spectra_s:.2f} s",
+             "< 10 s per 6 channels"]]
 
 
 def run(args):
     quick = getattr(args, "quick", False)
     hours = 1 / 6 if quick else 1.0
-    rows = offline_rows(hours) + [decode_row(hours)] + waterfall_rows(10.0) + live_row(5.0 if quick else 20.0)
+    rows = (offline_rows(hours) + bag_row(hours) + waterfall_rows(10.0)
+            + live_row(5.0 if quick else 20.0))
     print(format_table(["spectrum benchmark", "measured", "target"], rows))
     return 0
