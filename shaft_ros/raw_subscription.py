@@ -6,6 +6,10 @@ rclpy's subscription handle (``take_message``), stable through Jazzy.
 """
 
 
+# Messages taken per wake-up at most, so one busy topic cannot starve the node's other callbacks.
+MAX_BATCH = 1000
+
+
 def create_draining_subscription(node, msg_type, topic, qos, on_message):
     """Subscribe ``node`` to ``topic`` as serialized bytes; ``on_message(data, info)`` gets every message, with
     ``info`` rclpy's message-info dict (``source_timestamp``, ``received_timestamp`` [ns]). Returns the
@@ -15,7 +19,7 @@ def create_draining_subscription(node, msg_type, topic, qos, on_message):
     def callback(data, info):
         on_message(data, info)
         sub = holder[0]
-        while True:
+        for _ in range(MAX_BATCH - 1):
             with sub.handle:
                 taken = sub.handle.take_message(sub.msg_type, True)
             if taken is None:
