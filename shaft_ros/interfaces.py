@@ -26,3 +26,14 @@ TYPE_JOINT_STATE = "sensor_msgs/msg/JointState"
 TYPE_FLOAT64 = "std_msgs/msg/Float64"
 TYPE_DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
 TYPE_CLOCK = "rosgraph_msgs/msg/Clock"
+
+# The simulator's data topics: encoder field -> (topic, type), in publishing order.
+DATA_TOPICS = {"torsional": (TOPIC_TORSIONAL, TYPE_JOINT_STATE),
+               "longitudinal": (TOPIC_LONGITUDINAL, TYPE_JOINT_STATE),
+               "crank": (TOPIC_CRANK, TYPE_JOINT_STATE),
+               "rpm": (TOPIC_RPM, TYPE_FLOAT64)}
+
+
+def absolute(name):
+    """``name`` with a leading slash (the fully qualified form of a topic in the root namespace)."""
+    return name if name.startswith("/") else "/" + name

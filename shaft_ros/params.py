@@ -106,8 +106,9 @@ VECTOR_LENGTHS = {
     "propeller_thrust_force": 4,
 }
 POSITIVE = ("crank_radius", "rod_length", "pin_length", "pin_diameter", "youngs_modulus", "rated_rpm",
-            "ramp_rate", "max_rpm", "time_step", "runaway_twist", "runaway_axial", "propeller_blades")
+            "ramp_rate", "max_rpm", "time_step", "runaway_twist", "runaway_axial")
 NON_NEGATIVE = ("reciprocating_mass", "density", "damping_ratio_torsional", "damping_ratio_axial", "sign_smoothing")
+SCALARS = POSITIVE + NON_NEGATIVE + ("propeller_torque_amplitude",)  # float fields
 CHOICES = {"variable_inertia": VARIABLE_INERTIA_MODES, "rod_angle": ROD_ANGLE_MODES, "load_law": LOAD_LAWS}
 BOOLEANS = ("gas", "reciprocating_inertia", "propeller_thrust", "propeller_torque", "steady_load", "allow_unstable")
 
@@ -134,7 +135,7 @@ def validate(p):
         for i, x in enumerate(getattr(p, name)):
             if x <= 0:
                 raise ParameterError(f"{name}[{i}]: must be positive, got {x!r}")
-    for name in POSITIVE + NON_NEGATIVE + ("propeller_torque_amplitude",):
+    for name in SCALARS:
         x = getattr(p, name)
         if not _is_number(x) or not math.isfinite(x):
             raise ParameterError(f"{name}: must be a finite number, got {x!r}")
@@ -144,8 +145,8 @@ def validate(p):
     for name in NON_NEGATIVE:
         if getattr(p, name) < 0:
             raise ParameterError(f"{name}: must not be negative, got {getattr(p, name)!r}")
-    if not isinstance(p.propeller_blades, int) or isinstance(p.propeller_blades, bool):
-        raise ParameterError(f"propeller_blades: must be a whole number, got {p.propeller_blades!r}")
+    if not isinstance(p.propeller_blades, int) or isinstance(p.propeller_blades, bool) or p.propeller_blades < 1:
+        raise ParameterError(f"propeller_blades: must be a whole number >= 1, got {p.propeller_blades!r}")
     for name, options in CHOICES.items():
         if getattr(p, name) not in options:
             raise ParameterError(f"{name}: must be one of {', '.join(options)}, got {getattr(p, name)!r}")
@@ -242,8 +243,7 @@ def parse_override(text):
 def _coerce(name, value):
     if name in VECTOR_LENGTHS and isinstance(value, list):
         return tuple(float(x) if _is_number(x) else x for x in value)
-    if name in POSITIVE + NON_NEGATIVE + ("propeller_torque_amplitude",) and _is_number(value) \
-            and name != "propeller_blades":
+    if name in SCALARS and _is_number(value):
         return float(value)
     return value
 
@@ -284,5 +284,4 @@ def load_params(preset="default", file=None, overrides=(), allow_unstable=None, 
         data[key] = value
     if allow_unstable is not None:
         data["allow_unstable"] = bool(allow_unstable)
-    data.setdefault("preset", preset)
-    return from_dict(data, data["preset"])
+    return from_dict(data, preset)

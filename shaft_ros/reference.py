@@ -1,7 +1,8 @@
 """An independent, vectorised numpy statement of the model's right-hand side at constant speed.
 
 Written from the equations, not from the kernel, so the tests can check one against the other; the
-benchmark times it as the plain-numpy baseline and hands it to scipy's solve_ivp.
+benchmark times it as the plain-numpy RK4 baseline. ``compiled_rhs`` wraps the kernel's right-hand side
+for scipy's solvers.
 """
 
 import numpy as np

@@ -42,10 +42,6 @@ class Samples:
         """(n, 24) state vectors: positions then velocities, interleaved beta_i, y_i."""
         return self.rows[:, K.COL_POS:K.COL_TORQUE]
 
-    @staticmethod
-    def concatenate(parts):
-        return Samples(np.concatenate([p.rows for p in parts]) if parts else np.empty((0, K.N_COLS)))
-
 
 def _quantity(index):
     """(segment 1-6, channel name) of a state index."""

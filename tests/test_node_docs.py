@@ -8,7 +8,8 @@ from rclpy.qos import HistoryPolicy
 
 from shaft_ros import interfaces as I
 from shaft_ros.node.parameters import MODEL_FIELDS, RUNTIME, STARTUP
-from shaft_ros.node.sim_node import DATA_TOPICS, data_qos
+from shaft_ros.interfaces import DATA_TOPICS
+from shaft_ros.node.messages import data_qos
 from shaft_ros.params import load_params
 
 DOCS = Path(__file__).resolve().parents[1] / "msg_docs"
@@ -61,7 +62,7 @@ def test_index_lists_every_interface_and_the_node_publishes_them():
     rows = _rows((DOCS / "README.md").read_text())
     for doc, (name, type_name, direction, _) in INTERFACES.items():
         assert rows[name][:2] == [f"`{type_name}`", direction], name
-    assert {topic for _, _, topic in DATA_TOPICS.values()} == {
+    assert {topic for topic, _ in DATA_TOPICS.values()} == {
         n for n, t, d, _ in INTERFACES.values() if d == "published" and not n.startswith("/")}
 
 

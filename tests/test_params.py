@@ -78,7 +78,8 @@ BAD = [
     (["time_step=0"], r"time_step: must be positive"),
     (["variable_inertia=sometimes"], r"variable_inertia: must be one of paper, exact, off"),
     (["gas=maybe"], r"gas: must be true or false"),
-    (["propeller_blades=4.5"], r"propeller_blades: must be a whole number"),
+    (["propeller_blades=4.5"], r"propeller_blades: must be a whole number >= 1"),
+    (["propeller_blades=0"], r"propeller_blades: must be a whole number >= 1"),
     (["warp_drive=1"], r"warp_drive: unknown parameter"),
     (["k_c=[5.25e8, 1e7, 1e7, 1e7, 1e7, 1e7]"], r"broken in segment 1 \("),
 ]

@@ -22,7 +22,7 @@ from std_srvs.srv import Trigger
 
 from shaft_ros import interfaces as I
 from shaft_ros.cli.sim import command
-from shaft_ros.node.sim_node import data_qos
+from shaft_ros.node.messages import data_qos
 from shaft_ros.raw_subscription import create_draining_subscription
 
 RAMP_RATE = 20.0  # [rpm/s] fast enough for a short test

@@ -13,12 +13,9 @@ from shaft_ros import __version__
 from shaft_ros import interfaces as I
 from shaft_ros.bag.metadata import RUN_PARAMETERS_RECORD
 from shaft_ros.bag.writer import BagWriter
+from shaft_ros.node.messages import SampleEncoder, data_qos
 from shaft_ros.params import from_dict
 
-TOPIC_TYPES = {"torsional": (I.TOPIC_TORSIONAL, I.TYPE_JOINT_STATE),
-               "longitudinal": (I.TOPIC_LONGITUDINAL, I.TYPE_JOINT_STATE),
-               "crank": (I.TOPIC_CRANK, I.TYPE_JOINT_STATE),
-               "rpm": (I.TOPIC_RPM, I.TYPE_FLOAT64)}
 
 
 def run_record(params, **run):
@@ -45,29 +42,35 @@ class SampleRecording:
     """
 
     def __init__(self, path, params, sample_rate, namespace="/", compression="zstd", **run):
-        from shaft_ros.node.messages import SampleEncoder
-        from shaft_ros.node.sim_node import data_qos
-
         self.writer = BagWriter(path, compression=compression)
         self.encoder = SampleEncoder()
         self.period_ns = round(1e9 / sample_rate)
         prefix = namespace.rstrip("/") + "/"
-        self.topics = {key: prefix + topic for key, (topic, _) in TOPIC_TYPES.items()}
-        for key, (_, type_name) in TOPIC_TYPES.items():
+        self.topics = {key: prefix + topic for key, (topic, _) in I.DATA_TOPICS.items()}
+        for key, (_, type_name) in I.DATA_TOPICS.items():
             self.writer.add_topic(self.topics[key], type_name, [data_qos(sample_rate)])
         self.writer.add_metadata(RUN_PARAMETERS_RECORD, run_record(params, sample_rate_hz=sample_rate, **run))
 
     def write(self, stamps_ns, encoded):
+        stamps = stamps_ns.tolist()
         for key, messages in encoded.items():
-            topic = self.topics[key]
-            for stamp, data in zip(stamps_ns, messages):
-                self.writer.write(topic, data, int(stamp), int(stamp))
+            self.writer.write_batch(self.topics[key], messages, stamps)
 
     def write_samples(self, samples):
         if len(samples) == 0:
             return
         stamps = (samples.t * 1e9 / self.period_ns).round().astype("int64") * self.period_ns
         self.write(stamps, self.encoder.encode(stamps, samples))
+
+    def write_run(self, chunks, on_chunk=lambda samples: None):
+        """Write every Samples of ``chunks`` (e.g. batch.run_chunks), calling ``on_chunk(samples)`` after each,
+        and close the bag, also when the run fails, so what was written stays readable."""
+        try:
+            for samples in chunks:
+                self.write_samples(samples)
+                on_chunk(samples)
+        finally:
+            self.close()
 
     def close(self):
         self.writer.close()

@@ -120,6 +120,13 @@ class BagWriter:
             if self._max_size is not None and self._stream.tell() >= self._max_size:
                 self._split()
 
+    def write_batch(self, topic, messages, stamps_ns):
+        """Append messages stamped by the sender itself (the simulator): log time = publish time = the stamp.
+        ``stamps_ns``: a list of int [ns], one per message."""
+        write = self.write
+        for data, stamp in zip(messages, stamps_ns):
+            write(topic, data, stamp, stamp)
+
     def flush_if_due(self):
         """Finish the chunk in progress if the flush interval has passed; call from an idle timer too."""
         if time.monotonic() >= self._next_flush:

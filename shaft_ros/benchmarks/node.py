@@ -23,7 +23,8 @@ from shaft_ros.analysis.cdr_columns import decode_joint_states
 from shaft_ros.benchmarks.process import cpu_seconds
 from shaft_ros.benchmarks.table import format_table
 from shaft_ros.cli.sim import command as sim_command
-from shaft_ros.node.sim_node import NODE_NAME, data_qos
+from shaft_ros.node.messages import data_qos
+from shaft_ros.node.sim_node import NODE_NAME
 
 MAIN_SECONDS, QUICK_SECONDS = 60.0, 10.0
 LADDER_SECONDS, QUICK_LADDER_SECONDS = 10.0, 4.0

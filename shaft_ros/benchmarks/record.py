@@ -125,18 +125,9 @@ def bytes_per_hour(work, seconds):
     """zstd bag size [B/h] of the simulator's default output (default preset, 105 rpm, 1 kHz: torsional,
     longitudinal, crank, rpm), written by the same SampleRecording that ``sim --record`` and ``simulate --out``
     use, from a real batch run."""
-    from shaft_ros.bag.samples import SampleRecording
-    from shaft_ros.batch import run_chunks
-    from shaft_ros.params import load_params
+    from shaft_ros.benchmarks.process import record_default_run
 
-    params = load_params()
-    path = Path(work) / "hour"
-    bag = SampleRecording(path, params, 1000.0, initial_rpm=105.0)
-    for chunk in run_chunks(params, 105.0, seconds):
-        bag.write_samples(chunk)
-    bag.close()
-    size = sum(f.stat().st_size for f in path.glob("*.mcap"))
-    return size * 3600 / seconds
+    return record_default_run(Path(work) / "hour", seconds) * 3600 / seconds
 
 
 def run(args):

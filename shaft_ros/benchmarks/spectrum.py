@@ -119,18 +119,11 @@ def bag_row(hours):
 
     from shaft_ros.analysis.run_data import load_run
     from shaft_ros.analysis.run_spectrum import channel_spectra
-    from shaft_ros.bag.samples import SampleRecording
-    from shaft_ros.batch import run_chunks
-    from shaft_ros.params import load_params
+    from shaft_ros.benchmarks.process import record_default_run
 
-    params = load_params()
     with tempfile.TemporaryDirectory(prefix="shaft_bench_") as tmp:
         path = os.path.join(tmp, "run")
-        bag = SampleRecording(path, params, FS, initial_rpm=105.0)
-        for chunk in run_chunks(params, 105.0, hours * 3600.0, chunk=10.0):
-            bag.write_samples(chunk)
-        bag.close()
-        size = sum(os.path.getsize(os.path.join(path, f)) for f in os.listdir(path))
+        size = record_default_run(path, hours * 3600.0)
         load_s, run = _timed(lambda: load_run(path))
         spectra_s, _ = _timed(lambda: channel_spectra(run, list(run.names)))
     label = f"{hours * 60:g} min bag ({size / 1e9:.2f} GB)"

@@ -2,10 +2,10 @@
 
 import json
 import sys
-from pathlib import Path
 
 from shaft_ros.cases.catalog import build_cases
 from shaft_ros.cases.orders import steady_orders, sweep_waterfalls
+from shaft_ros.bag.reader import BagReader
 from shaft_ros.cases.record import GENERATOR, MANIFEST, CaseRun, CasesError, prepare_output
 from shaft_ros.cases.report import bags_readme, report
 from shaft_ros.errors import DivergenceError
@@ -19,8 +19,9 @@ def command_line(out, duration_s, sample_rate_hz, settle_s):
     return f"{GENERATOR} --out {out} --duration {duration_s:g} --sample-rate {sample_rate_hz:g} --settle {settle_s:g}"
 
 
-def bag_bytes(path):
-    return sum(f.stat().st_size for f in Path(path).iterdir() if f.is_file())
+def _bag_bytes(path):
+    with BagReader(path) as bag:
+        return bag.size_bytes
 
 
 def generate(out="bags", duration_s=20.0, sample_rate_hz=500.0, settle_s=6.0, force=False):
@@ -48,7 +49,7 @@ def generate(out="bags", duration_s=20.0, sample_rate_hz=500.0, settle_s=6.0, fo
             except DivergenceError as exc:
                 raise CasesError(f"{run.case.name}: {exc}") from None
             done += run.case.duration_s
-            bags[run.case.name] = bag_bytes(out / run.case.name)
+            bags[run.case.name] = _bag_bytes(out / run.case.name)
             if bags[run.case.name] > MAX_BAG_BYTES:
                 print(f"{GENERATOR}: warning: {run.case.name} is {bags[run.case.name] / 2**20:.1f} MiB, over "
                       f"{MAX_BAG_BYTES / 2**20:.0f} MiB; lower --duration or --sample-rate", file=sys.stderr)

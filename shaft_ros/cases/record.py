@@ -5,13 +5,13 @@ import shutil
 from pathlib import Path
 
 from shaft_ros.bag.samples import SampleRecording
+from shaft_ros.batch import run_chunks
 from shaft_ros.errors import ShaftError
 from shaft_ros.params import load_params
 from shaft_ros.stepper import Stepper
 
 MANIFEST = "cases.json"
 GENERATOR = "shaft-ros cases"
-CHUNK_S = 1.0  # simulated seconds between bag writes and progress updates
 
 
 class CasesError(ShaftError, ValueError):
@@ -56,32 +56,12 @@ class CaseRun:
         self.params = load_params("default", overrides=case.overrides)
         self.stepper = Stepper(self.params, sample_rate=case.sample_rate_hz, initial_rpm=case.rpm)
 
-    def chunks(self):
-        """Samples of at most ``CHUNK_S`` seconds: ``settle_s`` at ``rpm``, then (a sweep) the ramp to ``rpm_to``."""
-        case = self.case
-        if case.is_sweep:
-            yield from self._run(case.settle_s)
-            self.stepper.set_speed(case.rpm_to)
-            yield from self._run(case.steady_s)
-        else:
-            yield from self._run(case.duration_s)
-
-    def _run(self, seconds):
-        left = round(seconds * self.case.sample_rate_hz)
-        per_chunk = round(CHUNK_S * self.case.sample_rate_hz)
-        while left > 0:
-            yield self.stepper.run(min(per_chunk, left))
-            left -= per_chunk
-
     def record(self, path, on_chunk=lambda samples: None):
-        """Write the whole case to the bag directory ``path``; ``on_chunk(samples)`` after each piece."""
-        bag = SampleRecording(path, self.params, self.case.sample_rate_hz, initial_rpm=self.case.rpm,
-                              ramp_to=self.case.rpm_to, hold_s=self.case.settle_s if self.case.is_sweep else None,
-                              duration_s=self.case.duration_s)
-        try:
-            for samples in self.chunks():
-                bag.write_samples(samples)
-                on_chunk(samples)
-        finally:
-            bag.close()
+        """Write the whole case to the bag directory ``path``: ``settle_s`` at ``rpm``, then (a sweep) the ramp
+        to ``rpm_to``; ``on_chunk(samples)`` after each piece."""
+        case = self.case
+        hold = case.settle_s if case.is_sweep else None
+        bag = SampleRecording(path, self.params, case.sample_rate_hz, initial_rpm=case.rpm, ramp_to=case.rpm_to,
+                              hold_s=hold, duration_s=case.duration_s)
+        bag.write_run(run_chunks(self.stepper, case.duration_s, case.rpm_to, hold or 0.0), on_chunk)
 

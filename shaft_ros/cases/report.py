@@ -2,7 +2,7 @@
 
 import math
 
-from shaft_ros.bag.samples import TOPIC_TYPES
+from shaft_ros.interfaces import DATA_TOPICS
 from shaft_ros.benchmarks.table import format_table
 from shaft_ros.cases.orders import MAX_ORDER, N_PEAKS, ORDER_TOLERANCE, SMALL, BLOCK_REVS, WATERFALL_MODES, WATERFALL_ORDERS
 from shaft_ros.modes import modal_analysis
@@ -21,7 +21,7 @@ def _rpm(case):
 
 def bags_readme(cases, sizes, command):
     """README.md of the bag directory: ``cases`` (Case), ``sizes`` (name -> bytes), the regenerating ``command``."""
-    topics = ", ".join(f"`{'/' + topic}` ({kind.rsplit('/', 1)[-1]})" for topic, kind in TOPIC_TYPES.values())
+    topics = ", ".join(f"`{'/' + topic}` ({kind.rsplit('/', 1)[-1]})" for topic, kind in DATA_TOPICS.values())
     rows = [[f"`{c.name}/`", c.title, "default", _overrides(c), _rpm(c), f"{c.duration_s:g}", f"{c.sample_rate_hz:g}",
              f"{sizes[c.name] / 2**20:.2f} MiB"] for c in cases]
     return f"""# Reference bags: the paper's Section 4 cases

@@ -10,6 +10,7 @@ from shaft_ros.cli import CliError
 from shaft_ros.cli.common import add_model_arguments, params_from_args
 from shaft_ros.errors import DivergenceError
 from shaft_ros.progress import Progress
+from shaft_ros.stepper import Stepper
 
 CSV_HEADER = (["time [s]", "crank_angle [rad]", "rpm [rev/min]"]
               + [f"beta_{i} [rad]" for i in range(1, 7)] + [f"y_{i} [m]" for i in range(1, 7)])
@@ -53,7 +54,8 @@ def run(args):
     peak = 0.0
     with Progress(args.duration, "simulate", unit=" s") as bar:
         try:
-            for chunk in run_chunks(params, args.rpm, args.duration, args.sample_rate, args.ramp_to):
+            stepper = Stepper(params, sample_rate=args.sample_rate, initial_rpm=args.rpm)
+            for chunk in run_chunks(stepper, args.duration, args.ramp_to):
                 for sink in sinks:
                     sink(chunk)
                 peak = max(peak, float(np.abs(chunk.beta).max()))
@@ -62,10 +64,12 @@ def run(args):
             for sink in sinks:
                 sink(exc.samples)
             error = exc
-    if args.out:
-        bag.close()
-    if args.csv and args.csv != "-":
-        stream.close()
+        finally:
+            # Ctrl-C included: what was written stays a finished, readable file
+            if args.out:
+                bag.close()
+            if args.csv and args.csv != "-":
+                stream.close()
     if error is not None:
         raise CliError(f"{error}; the samples before it were written")
     if not sinks:

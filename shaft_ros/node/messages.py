@@ -11,6 +11,7 @@ would produce itself.
 import math
 
 import numpy as np
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -90,6 +91,13 @@ def _clock_layout():
     return Layout(build, [])
 
 
+def data_qos(sample_rate):
+    """QoS of the data topics: reliable, keep last about one second of samples (``sample_rate`` [Hz]); a
+    reliable publisher serves reliable and best-effort subscribers alike."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(10, round(sample_rate)),
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
 class SampleEncoder:
     """Encodes a batch of Samples into the serialized messages of every data topic.
 
@@ -100,8 +108,8 @@ class SampleEncoder:
     """
 
     def __init__(self):
-        self.torsional = _joint_state_layout(SEGMENT_NAMES, 3)
-        self.longitudinal = _joint_state_layout(SEGMENT_NAMES, 3)
+        # one byte layout serves both segment topics
+        self.torsional = self.longitudinal = _joint_state_layout(SEGMENT_NAMES, 3)
         self.crank = _joint_state_layout((CRANK_JOINT_NAME,), 2)
         self.rpm = _float64_layout()
         self.clock = _clock_layout()

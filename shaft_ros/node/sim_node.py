@@ -14,7 +14,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock_type import ClockType
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import serialize_message
 from rclpy.time import Time
@@ -29,7 +28,7 @@ from shaft_ros.bag.samples import run_record
 from shaft_ros.errors import DivergenceError, ParameterError
 from shaft_ros.node.clock import NS_PER_S, Pacer
 from shaft_ros.node.diagnostics import Commands, Health, PeakWindow, diagnostic_array
-from shaft_ros.node.messages import SampleEncoder
+from shaft_ros.node.messages import SampleEncoder, data_qos
 from shaft_ros.node.parameters import NodeParameters
 from shaft_ros.stepper import Stepper
 
@@ -37,17 +36,7 @@ NODE_NAME = "shaft_sim"
 DIAGNOSTICS_PERIOD = 1.0  # [s] wall
 CATCH_UP_TICKS = 10  # a late node publishes at most this many ticks' worth per tick, so callbacks keep running
 LATE_TICK = 1.5  # a tick is late when more than this many tick periods of samples are due at its start
-# encoder field -> (message class, type name, topic)
-DATA_TOPICS = {"torsional": (JointState, I.TYPE_JOINT_STATE, I.TOPIC_TORSIONAL),
-               "longitudinal": (JointState, I.TYPE_JOINT_STATE, I.TOPIC_LONGITUDINAL),
-               "crank": (JointState, I.TYPE_JOINT_STATE, I.TOPIC_CRANK),
-               "rpm": (Float64, I.TYPE_FLOAT64, I.TOPIC_RPM)}
-
-
-def data_qos(sample_rate):
-    """Reliable, keep last about one second of samples: serves reliable and best-effort subscribers alike."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(10, round(sample_rate)),
-                      reliability=ReliabilityPolicy.RELIABLE)
+MESSAGE_CLASSES = {I.TYPE_JOINT_STATE: JointState, I.TYPE_FLOAT64: Float64}
 
 
 class SimNode(Node):
@@ -74,15 +63,17 @@ class SimNode(Node):
         self.measured_factor = 0.0
         self._per_tick = self.config.sample_rate / self.config.tick_rate
         self._max_batch = max(1, math.ceil(self._per_tick * CATCH_UP_TICKS))
-        self._end = round(self.config.duration * self.config.sample_rate) or None
+        self._end = round(self.config.duration * self.config.sample_rate) or math.inf
         self._lag = self._max_lag = 0.0
         self._late_in_window = 0
 
         overrides = QoSOverridingOptions.with_default_policies()
         qos = data_qos(self.config.sample_rate)
-        self._data_publishers = {key: self.create_publisher(msg_type, topic, qos, qos_overriding_options=overrides)
-                                 for key, (msg_type, _, topic) in DATA_TOPICS.items()}
-        self._data_publish = {key: pub.publish for key, pub in self._data_publishers.items()}
+        self._data_publishers = {key: self.create_publisher(MESSAGE_CLASSES[type_name], topic, qos,
+                                                            qos_overriding_options=overrides)
+                                 for key, (topic, type_name) in I.DATA_TOPICS.items()}
+        # The publish path looks nothing up per tick: topic_name is a locked C call in rclpy.
+        self._outputs = {key: (pub.publish, pub.topic_name) for key, pub in self._data_publishers.items()}
         self._writer = None
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, I.TOPIC_DIAGNOSTICS, 10)
         self._speed_subscription = self.create_subscription(Float64, I.TOPIC_SPEED_CMD, self._on_speed_command,
@@ -93,6 +84,7 @@ class SimNode(Node):
 
         self.pacer = Pacer(period_ns, self.config.real_time_factor)
         self._clock_publisher = self.create_publisher(Clock, I.TOPIC_CLOCK, 10) if self.pacer.sim_time else None
+        self._clock_topic = self._clock_publisher.topic_name if self._clock_publisher is not None else None
         self._window_start, self._window_samples = self.pacer.start_mono, 0
         # Steady timers: pacing must not follow /clock even if someone sets use_sim_time on this node.
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
@@ -124,7 +116,7 @@ class SimNode(Node):
                 self._late_in_window += 1
         else:
             backlog = self._max_batch
-        n = min(backlog, self._max_batch, (self._end or math.inf) - self.samples)
+        n = min(backlog, self._max_batch, self._end - self.samples)
         if n <= 0:
             return
         try:
@@ -148,16 +140,20 @@ class SimNode(Node):
         if n == 0:
             return
         stamps = self.pacer.stamps(self.samples + 1, n)
+        writer = self._writer
+        stamp_list = stamps.tolist() if writer is not None else None
         if self._clock_publisher is not None:
             # /clock first, at the batch's last stamp, so no sample is ahead of a sim-time subscriber's clock.
             clock = self.encoder.encode_clock(int(stamps[-1]))
             self._clock_publisher.publish(clock)
-            self._record(self._clock_publisher.topic_name, [clock], stamps[-1:])
+            if writer is not None:
+                writer.write_batch(self._clock_topic, [clock], stamp_list[-1:])
         for key, messages in self.encoder.encode(stamps, samples).items():
-            publish = self._data_publish[key]
+            publish, topic = self._outputs[key]
             for data in messages:
                 publish(data)
-            self._record(self._data_publishers[key].topic_name, messages, stamps)
+            if writer is not None:
+                writer.write_batch(topic, messages, stamp_list)
         self.samples += n
         self.peaks.add(samples)
 
@@ -165,7 +161,7 @@ class SimNode(Node):
         """Also write to ``writer`` (a shaft_ros.bag BagWriter) every message published on the data topics and
         /clock, the very bytes the publishers get, and every speed command received, stamped with the
         latest sample's time. Log time = publish time = the sample's stamp."""
-        publishers = [(pub, DATA_TOPICS[key][1]) for key, pub in self._data_publishers.items()]
+        publishers = [(pub, I.DATA_TOPICS[key][1]) for key, pub in self._data_publishers.items()]
         if self._clock_publisher is not None:
             publishers.append((self._clock_publisher, I.TYPE_CLOCK))
         for pub, type_name in publishers:
@@ -177,17 +173,12 @@ class SimNode(Node):
             real_time_factor=self.config.real_time_factor, initial_rpm=self.config.initial_rpm))
         self._writer = writer
 
-    def _record(self, topic, messages, stamps):
-        if self._writer is not None:
-            write = self._writer.write
-            for data, stamp in zip(messages, stamps.tolist()):
-                write(topic, data, stamp, stamp)
-
     # -- commands, reset, parameters --------------------------------------------------------------
 
     def _on_speed_command(self, msg):
-        self._record(self._speed_subscription.topic_name, [serialize_message(msg)],
-                     self.pacer.stamps(self.samples, 1))
+        if self._writer is not None:
+            self._writer.write_batch(self._speed_subscription.topic_name, [serialize_message(msg)],
+                                     [self.pacer.stamp(self.samples)])
         try:
             self.stepper.set_speed(msg.data)
         except ParameterError as exc:
