@@ -14,11 +14,8 @@ def create_draining_subscription(node, msg_type, topic, qos, on_message):
     """Subscribe ``node`` to ``topic`` as serialized bytes; ``on_message(data, info)`` gets every message, with
     ``info`` rclpy's message-info dict (``source_timestamp``, ``received_timestamp`` [ns]). Returns the
     Subscription."""
-    holder = []
-
     def callback(data, info):
         on_message(data, info)
-        sub = holder[0]
         for _ in range(MAX_BATCH - 1):
             with sub.handle:
                 taken = sub.handle.take_message(sub.msg_type, True)
@@ -26,5 +23,5 @@ def create_draining_subscription(node, msg_type, topic, qos, on_message):
                 return
             on_message(*taken)
 
-    holder.append(node.create_subscription(msg_type, topic, callback, qos, raw=True))
-    return holder[0]
+    sub = node.create_subscription(msg_type, topic, callback, qos, raw=True)
+    return sub

@@ -38,11 +38,17 @@ class _Layout:
     arrays: tuple  # (byte offset, count) of position, velocity, effort
 
 
-def _layout(data):
-    """Field offsets of one serialized JointState."""
+def _endian(data):
+    """numpy byte-order character of a serialized message ``data`` (bytes), from its CDR encapsulation."""
     endian = _ENCAPSULATION.get(bytes(data[:2]))
     if endian is None:
         raise AnalysisError(f"not a plain-CDR message (encapsulation {bytes(data[:4]).hex()})")
+    return endian
+
+
+def _layout(data):
+    """Field offsets of one serialized JointState."""
+    endian = _endian(data)
     pos = 8  # sec, nanosec
     u32 = lambda at: struct.unpack_from(endian + "I", data, _HEADER + at)[0]
     align = lambda at, n: (at + n - 1) // n * n
@@ -122,10 +128,8 @@ def decode_joint_states(messages):
 
 def decode_float64(messages):
     """Values (n,) of serialized std_msgs/Float64 ``messages`` (sequence of bytes or (n, 12) uint8 matrix)."""
-    if not len(messages) or (messages.shape[1] if isinstance(messages, np.ndarray) else len(messages[0])) != 12:
+    raw = _matrix(messages, 12) if len(messages) else None
+    if raw is None or raw.shape[1] != 12:
         raise AnalysisError("not a sequence of std_msgs/Float64 messages")
-    raw = _matrix(messages, 12)
-    endian = _ENCAPSULATION.get(raw[0, :2].tobytes())
-    if endian is None:
-        raise AnalysisError(f"not a plain-CDR message (encapsulation {raw[0, :4].tobytes().hex()})")
+    endian = _endian(raw[0].tobytes())
     return raw[:, _HEADER:].copy().view(endian + "f8")[:, 0].astype(float)

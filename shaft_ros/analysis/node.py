@@ -114,7 +114,7 @@ def replay_bag(node, path, rate=0.0):
     from shaft_ros.bag.reader import BagReader
     from shaft_ros.progress import Progress
 
-    topics = [t for t in ("/" + TOPIC_TORSIONAL, "/" + TOPIC_LONGITUDINAL, "/" + TOPIC_CRANK)]
+    topics = list(node.monitor.topics.values())
     with BagReader(path) as bag:
         present = [t for t in topics if t in bag.topics]
         if "/" + TOPIC_CRANK not in present or len(present) < 2:

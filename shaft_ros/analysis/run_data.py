@@ -6,7 +6,7 @@ import numpy as np
 
 from shaft_ros.analysis import AnalysisError
 from shaft_ros.analysis.cdr_columns import decode_float64, decode_joint_states
-from shaft_ros.interfaces import TOPIC_CRANK, TOPIC_LONGITUDINAL, TOPIC_RPM, TOPIC_TORSIONAL
+from shaft_ros.interfaces import TOPIC_CRANK, TOPIC_LONGITUDINAL, TOPIC_RPM, TOPIC_TORSIONAL, absolute
 from shaft_ros.progress import Progress
 
 # topic -> (symbol, displacement unit); the velocity unit is the displacement unit per second.
@@ -15,10 +15,6 @@ QUANTITIES = {
     "/" + TOPIC_LONGITUDINAL: ("y", "m"),
 }
 CHUNK = 100_000  # messages decoded per batch: bounds the transient byte copies to ~30 MB
-
-
-def absolute_topic(name):
-    return name if name.startswith("/") else "/" + name
 
 
 @dataclass(frozen=True)
@@ -123,16 +119,15 @@ def load_run(path, topic="/" + TOPIC_LONGITUDINAL, start_s=None, end_s=None):
     """
     from shaft_ros.bag.reader import BagReader
 
-    topic = absolute_topic(topic)
+    topic = absolute(topic)
     crank, rpm_topic = "/" + TOPIC_CRANK, "/" + TOPIC_RPM
     with BagReader(path) as bag:
         if topic not in bag.topics:
             joint_topics = [n for n, i in bag.topics.items() if i.type == "sensor_msgs/msg/JointState" and n != crank]
             raise AnalysisError(f"{path} has no topic {topic}; vibration topics in it: {', '.join(joint_topics) or 'none'}")
-        first = next(iter(bag.messages()), None)
-        if first is None:
+        if bag.message_count == 0:
             raise AnalysisError(f"{path} contains no messages")
-        origin_ns = first.log_time_ns
+        origin_ns = bag.start_ns  # the first log time, from the chunk index
         start_ns = None if start_s is None else origin_ns + int(start_s * 1e9)
         end_ns = None if end_s is None else origin_ns + int(end_s * 1e9)
         # /shaft/rpm is only the fallback for a bag without the crank

@@ -10,6 +10,8 @@ import numpy as np
 from shaft_ros.analysis import AnalysisError
 from shaft_ros.analysis.order_tracking import resample_to_angle
 from shaft_ros.analysis.spectrum import amplitude_spectrum
+from shaft_ros.interfaces import TOPIC_TORSIONAL, absolute
+from shaft_ros.modes import modal_analysis
 
 
 @dataclass(frozen=True)
@@ -48,3 +50,19 @@ def campbell_orders(natural_hz, rpm):
     """Engine order (m, r) at which each natural frequency ``natural_hz`` (m,) [Hz] appears at each speed ``rpm`` (r,) [rev/min]."""
     return np.asarray(natural_hz, dtype=float)[:, None] * 60.0 / np.asarray(rpm, dtype=float)[None, :]
 
+
+def campbell_waterfall(run_data, channel, params, block_revs=8, max_order=25.0, window="hann"):
+    """Order-rpm map of ``channel`` of ``run_data`` (RunData of a sweep) with the modes of ``params`` (ShaftParams).
+
+    Returns ``(waterfall, direction, natural_hz, critical)``: the Waterfall, ``"torsional"`` or ``"axial"``,
+    that direction's natural frequencies [Hz] and its critical speeds within the swept range, orders 1..max_order.
+    """
+    if run_data.crank_angle is None:
+        raise AnalysisError(f"{run_data.topic}: the bag has no /shaft/crank: a waterfall needs the crank angle to track orders through the sweep")
+    i = run_data.channel_index(channel)
+    waterfall = order_rpm_map(run_data.position[i], run_data.t[0], run_data.sample_rate_hz, run_data.crank_t,
+                              run_data.crank_angle, block_revs, max_order, window, unit=run_data.unit)
+    direction = "torsional" if run_data.topic == absolute(TOPIC_TORSIONAL) else "axial"
+    modal = modal_analysis(params, (waterfall.rpm.min(), waterfall.rpm.max()), range(1, int(max_order) + 1))
+    natural = modal.torsional_hz if direction == "torsional" else modal.axial_hz
+    return waterfall, direction, natural, [c for c in modal.critical_speeds if c.direction == direction]

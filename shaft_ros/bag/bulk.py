@@ -7,11 +7,8 @@ wanted channel. It needs an indexed file and messages of one size per topic (wha
 fixed layout sends); otherwise the caller uses the per-message path.
 """
 
-import zlib
-
 import numpy as np
-from mcap.data_stream import ReadDataStream
-from mcap.records import Chunk
+from mcap.stream_reader import get_chunk_data_stream
 from numba import njit
 
 _MESSAGE = 0x05
@@ -59,39 +56,19 @@ def gather(buf, offsets, size):
     return out
 
 
-def _decompressed(chunk):
-    """The records of a Chunk as bytes, CRC-checked."""
-    if chunk.compression == "zstd":
-        import zstandard
-
-        data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
-    elif chunk.compression == "lz4":
-        import lz4.frame
-
-        data = lz4.frame.decompress(chunk.data)
-    elif chunk.compression == "":
-        data = chunk.data
-    else:
-        raise ValueError(f"unknown chunk compression {chunk.compression!r}")
-    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-        raise ValueError("chunk CRC mismatch")
-    return data
-
-
-def channel_matrices(stream, chunks, channels, start_ns, end_ns, on_chunk=lambda: None):
+def channel_matrices(mcap_file, channels, start_ns, end_ns, on_chunk=lambda: None):
     """{channel id: list of (log times [ns] (n,), payloads (n, size) uint8), one per chunk in file order, or
-    None when that channel's messages are not all of one size} over the indexed ``chunks`` (objects with ``offset``,
-    ``channel_ids``, ``start_ns``, ``end_ns``) of an open file ``stream``; each chunk is decompressed once.
-    Raises ValueError on a damaged chunk."""
+    None when that channel's messages are not all of one size} over the indexed chunks of ``mcap_file`` (a
+    reader.McapFile); each chunk is decompressed once. Raises on a damaged chunk."""
     wanted = np.zeros(65536, np.bool_)
     wanted[list(channels)] = True
     parts = {ch: ([], []) for ch in channels}
     sizes = {}
-    for c in chunks:
+    for c in mcap_file.chunks:
         if not c.channel_ids & set(channels) or c.end_ns < start_ns or c.start_ns > end_ns:
             continue
-        stream.seek(c.offset + 1 + 8)
-        buf = np.frombuffer(_decompressed(Chunk.read(ReadDataStream(stream))), np.uint8)
+        stream, length = get_chunk_data_stream(mcap_file.read_chunk(c), validate_crc=True)
+        buf = np.frombuffer(stream.read(length), np.uint8)
         offsets, lengths, chans, t = scan_messages(buf, wanted, start_ns, end_ns)
         on_chunk()
         for ch in channels:

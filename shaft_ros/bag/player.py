@@ -89,24 +89,21 @@ class Player(Node):
         """Publish every selected message once, paced by ``rate``; returns early when ``should_stop()``."""
         anchor_wall = anchor_bag = None  # wall time [s, monotonic] at which bag time anchor_bag [ns] is due
         for m in self.reader.messages(topics=self.topics, start_ns=self.start_ns):
-            if self.rate > 0:
-                while True:
-                    if should_stop():
-                        return
-                    if not self._running.is_set():
-                        anchor_wall = None  # a pause shifts the schedule by its length
-                        self._running.wait(_MAX_SLEEP_S)
-                        continue
-                    if anchor_wall is None:
-                        anchor_wall, anchor_bag = time.monotonic(), m.log_time_ns
-                    delay = anchor_wall + (m.log_time_ns - anchor_bag) * 1e-9 / self.rate - time.monotonic()
-                    if delay <= 0:
-                        break
-                    time.sleep(min(delay, _MAX_SLEEP_S))
-            else:
-                while not self._running.wait(_MAX_SLEEP_S) or should_stop():
-                    if should_stop():
-                        return
+            while True:
+                if should_stop():
+                    return
+                if not self._running.is_set():
+                    anchor_wall = None  # a pause shifts the schedule by its length
+                    self._running.wait(_MAX_SLEEP_S)
+                    continue
+                if self.rate <= 0:
+                    break
+                if anchor_wall is None:
+                    anchor_wall, anchor_bag = time.monotonic(), m.log_time_ns
+                delay = anchor_wall + (m.log_time_ns - anchor_bag) * 1e-9 / self.rate - time.monotonic()
+                if delay <= 0:
+                    break
+                time.sleep(min(delay, _MAX_SLEEP_S))
             self._publishers_by_topic[m.topic].publish(m.data)
             self._bag_now_ns = m.log_time_ns
             self.published += 1

@@ -4,6 +4,7 @@ A file with a valid summary is read through its index; a truncated or damaged on
 record up to the damage, and ``problems`` says what was lost. Times are integer nanoseconds.
 """
 
+import functools
 import heapq
 import re
 from dataclasses import dataclass
@@ -228,10 +229,14 @@ class McapFile:
         except Exception:  # noqa: BLE001 - the damage _scan already reported; nothing beyond it is wanted
             pass
 
+    def read_chunk(self, chunk):
+        """The Chunk record (still compressed) that the index entry ``chunk`` points at."""
+        self._stream.seek(chunk.offset + 1 + 8)
+        return Chunk.read(ReadDataStream(self._stream))
+
     def _read_indexed_chunk(self, chunk):
         try:
-            self._stream.seek(chunk.offset + 1 + 8)
-            record = Chunk.read(ReadDataStream(self._stream))
+            record = self.read_chunk(chunk)
             return [r for r in breakup_chunk(record, validate_crc=True) if isinstance(r, Message)]
         except Exception as exc:  # noqa: BLE001 - see _reason
             self.problems.append(
@@ -286,9 +291,9 @@ class BagReader:
         """One line per loss found in the bag and its files; reading messages can add damaged chunks."""
         return self._problems + [p for f in self.files for p in f.problems]
 
-    @property
+    @functools.cached_property
     def topics(self):
-        """Topic name -> TopicInfo, over all files."""
+        """Topic name -> TopicInfo, over all files (built once: it parses every channel's QoS YAML)."""
         out = {}
         for f in self.files:
             for cid, ch in f.channels.items():
@@ -357,8 +362,8 @@ class BagReader:
             if not f.indexed or len(set(ids.values())) < len(ids):
                 return dict.fromkeys(topics)
             try:
-                found = bulk.channel_matrices(f._stream, f.chunks, list(ids), lo, hi, on_chunk)
-            except ValueError:
+                found = bulk.channel_matrices(f, list(ids), lo, hi, on_chunk)
+            except Exception:  # noqa: BLE001 - a damaged chunk (any decoder may fail): read one by one instead
                 return dict.fromkeys(topics)
             for cid, part in found.items():
                 if parts[ids[cid]] is not None:

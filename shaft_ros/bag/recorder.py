@@ -10,6 +10,7 @@ from shaft_ros.bag import qos
 from shaft_ros.bag.errors import BagError
 from shaft_ros.bag.schema import message_class
 from shaft_ros.bag.writer import BagWriter
+from shaft_ros.interfaces import absolute
 from shaft_ros.raw_subscription import create_draining_subscription
 
 NODE_NAME = "shaft_ros_recorder"
@@ -24,15 +25,11 @@ class Recorder(Node):
     def __init__(self, writer: BagWriter, topics=None, *, node_name=NODE_NAME, **node_kwargs):
         super().__init__(node_name, **node_kwargs)
         self.writer = writer
-        self._wanted = None if topics is None else {self._qualify(t) for t in topics}
+        self._wanted = None if topics is None else {absolute(t) for t in topics}
         self._subscriptions_by_topic = {}
         self.create_timer(DISCOVERY_PERIOD_S, self.discover)
         self.create_timer(FLUSH_CHECK_S, writer.flush_if_due)
         self.discover()
-
-    @staticmethod
-    def _qualify(topic):
-        return topic if topic.startswith("/") else "/" + topic
 
     def discover(self):
         """Subscribe to each wanted topic that has a publisher and is not recorded yet."""

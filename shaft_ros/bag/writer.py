@@ -94,9 +94,10 @@ class BagWriter:
 
     def write(self, topic, data, log_time_ns, publish_time_ns):
         """Append one serialized message; ``log_time_ns`` = receive time, ``publish_time_ns`` = send time."""
-        channel = self._channels.get(topic)
-        if channel is None:
+        entry = self._channels.get(topic)
+        if entry is None:
             raise BagError(f"{self.path}: topic {topic} written before add_topic")
+        channel, counted = entry
         current = self._file
         if current.count == 0:
             current.first_ns = current.last_ns = log_time_ns
@@ -112,7 +113,7 @@ class BagWriter:
         elif log_time_ns < current.first_ns:
             current.first_ns = log_time_ns
         current.count += 1
-        self._topics[topic].count += 1
+        counted.count += 1
         self._pending += 1
         if self._pending >= _CHECK_EVERY:
             self._pending = 0
@@ -184,7 +185,7 @@ class BagWriter:
         self._files.append(self._file)
         self._mcap = Writer(self._stream, compression=self._compression, chunk_size=self._chunk_size)
         self._mcap.start(profile="ros2", library=f"shaft_ros {version('shaft_ros')}; mcap {mcap.__version__}")
-        self._channels = {}  # topic -> channel id in this file
+        self._channels = {}  # topic -> (channel id in this file, its _Topic)
         self._schemas = {}  # type -> schema id in this file
         self._pending = 0
         self._next_flush = time.monotonic() + self._flush_interval
@@ -198,12 +199,12 @@ class BagWriter:
         if schema_id is None:
             schema_id = self._mcap.register_schema(topic.type, "ros2msg", topic.definition.encode())
             self._schemas[topic.type] = schema_id
-        self._channels[topic.name] = self._mcap.register_channel(
+        self._channels[topic.name] = (self._mcap.register_channel(
             topic.name,
             "cdr",
             schema_id,
             {"offered_qos_profiles": qos.dump(topic.qos_profiles), "topic_type_hash": topic.type_hash},
-        )
+        ), topic)
 
     def _finish_file(self):
         self._mcap.add_metadata(metadata.ROSBAG2_RECORD, {"serialized_metadata": metadata.dumps(self._information())})

@@ -81,7 +81,7 @@ def recorder_throughput(work, n, rate_hz):
     with BagReader(out) as r:
         span = (r.end_ns - r.start_ns) * 1e-9
         count = r.message_count
-        size = sum(len(m.data) for m in r.messages())
+        size = count * len(data[0])  # every message of the run has the size of the first
     return count, count / span if span else float("nan"), size / span / 1e6 if span else float("nan")
 
 

@@ -11,7 +11,7 @@ from shaft_ros.analysis.plots import paper_panels, waterfall_plot
 from shaft_ros.analysis.run_data import load_run
 from shaft_ros.analysis.run_spectrum import channel_spectra
 from shaft_ros.cases.catalog import DIRECTIONS, PAPER, SEGMENTS
-from shaft_ros.cli.waterfall import campbell_waterfall
+from shaft_ros.analysis.waterfall import campbell_waterfall
 
 MAX_ORDER = 25.0       # the paper's spectra end near order 20; 25 shows what lies just beyond
 N_PEAKS = 5            # "dominant" orders: the largest spectral peaks listed per channel

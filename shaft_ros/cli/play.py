@@ -48,7 +48,7 @@ def run(args):
         if unknown:
             raise CliError(f"{args.bag}: no topic {', '.join(sorted(unknown))} in the bag")
         rclpy.init(args=args.ros_args)
-        spinner = None
+        spinner = player = None
         try:
             player = Player(reader, rate=args.rate, start_offset_s=args.start_offset, topics=args.topics,
                             remap=remap, clock_hz=args.clock, start_paused=args.start_paused)
@@ -73,5 +73,5 @@ def run(args):
             rclpy.try_shutdown()
             if spinner is not None:
                 spinner.join(timeout=5)
-        print(f"{args.bag}: played {player.published} messages", file=sys.stderr)
+        print(f"{args.bag}: played {player.published if player else 0} messages", file=sys.stderr)
         return 1 if reader.problems else 0

@@ -59,6 +59,6 @@ def run(args):
     finally:
         writer.close()
         rclpy.try_shutdown()
-    print(f"\n{args.output}: {writer.message_count} messages" if sys.stderr.isatty() else
-          f"{args.output}: {writer.message_count} messages", file=sys.stderr)
+    # on a terminal, end the status line first
+    print(("\n" if sys.stderr.isatty() else "") + f"{args.output}: {writer.message_count} messages", file=sys.stderr)
     return 0

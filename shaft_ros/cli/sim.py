@@ -27,8 +27,7 @@ def add_arguments(parser):
 
 def command(*arguments):
     """argv that runs ``shaft-ros sim *arguments`` with this Python, for benchmarks and tests."""
-    return [sys.executable, "-c", "import sys; from shaft_ros.cli import main; sys.exit(main())", "sim",
-            *arguments]
+    return [sys.executable, "-m", "shaft_ros.cli", "sim", *arguments]
 
 
 def parameter_overrides(args):

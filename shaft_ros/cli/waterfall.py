@@ -6,7 +6,7 @@ from pathlib import Path
 
 from shaft_ros.cli.common import add_model_arguments, params_from_args
 from shaft_ros.cli.spectrum import add_run_arguments
-from shaft_ros.interfaces import SEGMENT_NAMES, TOPIC_TORSIONAL
+from shaft_ros.interfaces import SEGMENT_NAMES
 
 
 def add_arguments(parser):
@@ -29,30 +29,10 @@ def write_csv(path, waterfall):
             writer.writerows([f"{rpm:.3f}", f"{o:.4f}", f"{o * rpm / 60:.4f}", f"{a:.6g}"] for o, a in zip(waterfall.orders, row))
 
 
-def campbell_waterfall(run_data, channel, params, block_revs=8, max_order=25.0, window="hann"):
-    """Order-rpm map of ``channel`` of ``run_data`` (RunData of a sweep) with the modes of ``params`` (ShaftParams).
-
-    Returns ``(waterfall, direction, natural_hz, critical)``: the Waterfall, ``"torsional"`` or ``"axial"``,
-    that direction's natural frequencies [Hz] and its critical speeds within the swept range, orders 1..max_order.
-    """
-    from shaft_ros.analysis import AnalysisError
-    from shaft_ros.analysis.waterfall import order_rpm_map
-    from shaft_ros.modes import modal_analysis
-
-    if run_data.crank_angle is None:
-        raise AnalysisError(f"{run_data.topic}: the bag has no /shaft/crank: a waterfall needs the crank angle to track orders through the sweep")
-    i = run_data.channel_index(channel)
-    waterfall = order_rpm_map(run_data.position[i], run_data.t[0], run_data.sample_rate_hz, run_data.crank_t,
-                              run_data.crank_angle, block_revs, max_order, window, unit=run_data.unit)
-    direction = "torsional" if run_data.topic == "/" + TOPIC_TORSIONAL else "axial"
-    modal = modal_analysis(params, (waterfall.rpm.min(), waterfall.rpm.max()), range(1, int(max_order) + 1))
-    natural = modal.torsional_hz if direction == "torsional" else modal.axial_hz
-    return waterfall, direction, natural, [c for c in modal.critical_speeds if c.direction == direction]
-
-
 def run(args):
     from shaft_ros.analysis.plots import waterfall_plot
     from shaft_ros.analysis.run_data import load_run
+    from shaft_ros.analysis.waterfall import campbell_waterfall
 
     run_data = load_run(args.bag, args.topic, args.start, args.end)
     waterfall, direction, natural, critical = campbell_waterfall(run_data, args.channel, params_from_args(args),
