@@ -11,7 +11,7 @@ import numpy as np
 from shaft_ros.analysis import AnalysisError
 from shaft_ros.analysis.cdr_columns import decode_joint_states
 from shaft_ros.analysis.peaks import amplitude_at
-from shaft_ros.analysis.run_data import QUANTITIES, RunData, uniform_rate
+from shaft_ros.analysis.run_data import run_from_columns
 from shaft_ros.analysis.run_spectrum import channel_spectra
 from shaft_ros.interfaces import TOPIC_CRANK, TOPIC_LONGITUDINAL, TOPIC_TORSIONAL
 
@@ -118,18 +118,10 @@ class OrderMonitor:
         crank_stamp, crank = self._rings["crank"].ordered()
         if crank_stamp.size < 2:
             raise AnalysisError("no /shaft/crank data yet: engine orders need the shaft speed")
-        t = (stamp - stamp[0]) * 1e-9
-        crank_t = (crank_stamp - stamp[0]) * 1e-9
-        inside = (crank_t >= t[0]) & (crank_t <= t[-1])
-        speed = crank[inside, 1] if inside.any() else crank[:, 1]
-        rpm = float(np.mean(speed)) * 60.0 / (2 * np.pi)
-        if not rpm > 0:
-            raise AnalysisError(f"shaft speed is {rpm:.3g} rev/min; engine orders need a turning shaft")
         k = len(self._names[quantity])
-        symbol, unit = QUANTITIES[self.topics[quantity]]
-        return RunData(self.topics[quantity], symbol, unit, self._names[quantity], t, uniform_rate(t, self.topics[quantity]),
-                       values[:, :k].T, values[:, k:].T, crank_t[inside], crank[inside, 0], speed, rpm,
-                       float(np.ptp(speed) / np.mean(speed)))
+        return run_from_columns(self.topics[quantity], self._names[quantity], (stamp - stamp[0]) * 1e-9,
+                                values[:, :k].T, values[:, k:].T, (crank_stamp - stamp[0]) * 1e-9,
+                                crank[:, 0], crank[:, 1])
 
     def update(self):
         """Spectra and limit verdicts of every channel received so far: a list of :class:`ChannelResult`.

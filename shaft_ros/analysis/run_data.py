@@ -140,28 +140,36 @@ def load_run(path, topic="/" + TOPIC_LONGITUDINAL, start_s=None, end_s=None):
     if any(c.names != cols[0].names for c in cols):
         raise AnalysisError(f"{topic} changes its joint names midway")
     t = (np.concatenate([c.stamp_ns for c in cols]) - origin_ns) * 1e-9
-    rate = uniform_rate(t, topic)
-    symbol, unit = QUANTITIES.get(topic, ("x", ""))
-    crank_t = crank_angle = crank_speed = None
+    position = np.concatenate([c.position for c in cols]).T.copy()
+    velocity = np.concatenate([c.velocity for c in cols]).T.copy()
     if decoded.get(crank):
         crank_cols = [c for c, _ in decoded[crank]]
         crank_t = (np.concatenate([c.stamp_ns for c in crank_cols]) - origin_ns) * 1e-9
+        crank_angle = np.concatenate([c.position[:, 0] for c in crank_cols])
+        crank_speed = np.concatenate([c.velocity[:, 0] for c in crank_cols])
+        return run_from_columns(topic, cols[0].names, t, position, velocity, crank_t, crank_angle, crank_speed)
+    if decoded.get(rpm_topic):
+        rev_per_min = np.concatenate([v for v, _ in decoded[rpm_topic]])
+        return run_from_columns(topic, cols[0].names, t, position, velocity, rev_per_min=rev_per_min)
+    raise AnalysisError(f"{path} has neither /{TOPIC_CRANK} nor /{TOPIC_RPM} in the selected range: engine orders need the shaft speed")
+
+
+def run_from_columns(topic, names, t, position, velocity, crank_t=None, crank_angle=None, crank_speed=None,
+                     rev_per_min=None):
+    """RunData of vibration ``topic`` from its columns: ``t`` (n,) [s]; ``position``, ``velocity``
+    (channels, n); the crank's ``crank_t`` [s], ``crank_angle`` [rad], ``crank_speed`` [rad/s] (m,), clipped
+    here to the vibration's time span; or, without the crank, the speed ``rev_per_min`` (k,) [rev/min]."""
+    rate = uniform_rate(t, topic)
+    symbol, unit = QUANTITIES.get(topic, ("x", ""))
+    if crank_t is not None:
         # Order tracking interpolates the vibration at crank times, so the crank must not outrun it.
         inside = (crank_t >= t[0]) & (crank_t <= t[-1])
-        crank_t = crank_t[inside]
-        crank_angle = np.concatenate([c.position[:, 0] for c in crank_cols])[inside]
-        crank_speed = np.concatenate([c.velocity[:, 0] for c in crank_cols])[inside]
+        if not inside.any():
+            raise AnalysisError(f"no /{TOPIC_CRANK} sample within the {topic} record: engine orders need the shaft speed")
+        crank_t, crank_angle, crank_speed = crank_t[inside], crank_angle[inside], crank_speed[inside]
         rev_per_min = crank_speed * (60.0 / (2 * np.pi))
-    elif decoded.get(rpm_topic):
-        rev_per_min = np.concatenate([v for v, _ in decoded[rpm_topic]])
-    else:
-        raise AnalysisError(f"{path} has neither /{TOPIC_CRANK} nor /{TOPIC_RPM} in the selected range: engine orders need the shaft speed")
     mean_rpm = float(np.mean(rev_per_min))
     if not mean_rpm > 0:
         raise AnalysisError(f"mean shaft speed is {mean_rpm:.6g} rev/min; engine orders need a turning shaft")
-    return RunData(
-        topic, symbol, unit, cols[0].names, t, rate,
-        np.concatenate([c.position for c in cols]).T.copy(),
-        np.concatenate([c.velocity for c in cols]).T.copy(),
-        crank_t, crank_angle, crank_speed, mean_rpm, float(np.ptp(rev_per_min) / mean_rpm),
-    )
+    return RunData(topic, symbol, unit, tuple(names), t, rate, position, velocity, crank_t, crank_angle, crank_speed,
+                   mean_rpm, float(np.ptp(rev_per_min) / mean_rpm))
