@@ -6,10 +6,11 @@ Units follow REP-103 (SI: rad, m, s, N, N m); rpm is the one exception, named in
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["CRANK_JOINT_NAME", "DATA_HISTORY_S", "DATA_TOPICS", "SEGMENT_NAMES", "TOPIC_CLOCK", "TOPIC_CRANK",
-    "TOPIC_DIAGNOSTICS", "TOPIC_FAULTS", "TOPIC_LONGITUDINAL", "TOPIC_RPM", "TOPIC_SPEED_CMD", "TOPIC_TORSIONAL",
-    "TYPE_CLOCK", "TYPE_DIAGNOSTIC_ARRAY", "TYPE_FLOAT64", "TYPE_JOINT_STATE", "VIBRATIONS", "absolute",
-    "data_qos_profile", "faults_qos_profile", "vibration_of"]
+__all__ = ["CHANNELS", "CRANK_JOINT_NAME", "DATA_HISTORY_S", "DATA_TOPICS", "GEAR_JOINT_NAME", "MODEL_CHANNELS",
+    "PROBE_JOINT_NAME", "SEGMENT_NAMES", "TOPIC_AXIAL_PROBE", "TOPIC_CLOCK", "TOPIC_CRANK", "TOPIC_DIAGNOSTICS",
+    "TOPIC_FAULTS", "TOPIC_LONGITUDINAL", "TOPIC_MEASURING_GEAR", "TOPIC_RPM", "TOPIC_SPEED_CMD", "TOPIC_TORQUE",
+    "TOPIC_TORSIONAL", "TORQUE_JOINT_NAME", "TYPE_CLOCK", "TYPE_DIAGNOSTIC_ARRAY", "TYPE_FLOAT64",
+    "TYPE_JOINT_STATE", "VIBRATIONS", "absolute", "data_qos_profile", "faults_qos_profile", "vibration_of"]
 
 # Shaft segment i joins mass i and mass i+1 (mass 1 = propeller, masses 2-7 = cranks 1-6).
 SEGMENT_NAMES = (
@@ -21,6 +22,11 @@ SEGMENT_NAMES = (
     "crank5_crank6",
 )
 CRANK_JOINT_NAME = "crankshaft"
+# The instruments' joints (physics/instruments.py): the measuring gear's wheel, the shaft line's strain gauges
+# (segment 1), the proximity probe at the crankshaft's fore end (mass 7).
+GEAR_JOINT_NAME = "measuring_gear"
+TORQUE_JOINT_NAME = "shaft_line"
+PROBE_JOINT_NAME = "fore_end"
 
 TOPIC_TORSIONAL = "shaft/torsional"
 TOPIC_LONGITUDINAL = "shaft/longitudinal"
@@ -30,17 +36,36 @@ TOPIC_SPEED_CMD = "shaft/speed_cmd"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_FAULTS = "shaft/faults"
 TOPIC_CLOCK = "/clock"
+TOPIC_MEASURING_GEAR = "shaft/measuring_gear"
+TOPIC_TORQUE = "shaft/torque"
+TOPIC_AXIAL_PROBE = "shaft/axial_probe"
 
 TYPE_JOINT_STATE = "sensor_msgs/msg/JointState"
 TYPE_FLOAT64 = "std_msgs/msg/Float64"
 TYPE_DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
 TYPE_CLOCK = "rosgraph_msgs/msg/Clock"
 
-# The simulator's data topics: encoder field -> (topic, type), in publishing order.
+# The simulator's data topics: encoder field -> (topic, type), in publishing order: the model's state, then what
+# the ship's instruments read of it (physics/instruments.py).
 DATA_TOPICS = {"torsional": (TOPIC_TORSIONAL, TYPE_JOINT_STATE),
                "longitudinal": (TOPIC_LONGITUDINAL, TYPE_JOINT_STATE),
                "crank": (TOPIC_CRANK, TYPE_JOINT_STATE),
-               "rpm": (TOPIC_RPM, TYPE_FLOAT64)}
+               "rpm": (TOPIC_RPM, TYPE_FLOAT64),
+               "measuring_gear": (TOPIC_MEASURING_GEAR, TYPE_JOINT_STATE),
+               "torque": (TOPIC_TORQUE, TYPE_JOINT_STATE),
+               "axial_probe": (TOPIC_AXIAL_PROBE, TYPE_JOINT_STATE)}
+
+# topic key -> (field name, unit) in message order, and the joints of the topic (() for a Float64 topic)
+CHANNELS: dict[str, tuple[tuple[tuple[str, str], ...], tuple[str, ...]]] = {
+    "torsional": ((("position", "rad"), ("velocity", "rad/s"), ("effort", "N m")), SEGMENT_NAMES),
+    "longitudinal": ((("position", "m"), ("velocity", "m/s"), ("effort", "N")), SEGMENT_NAMES),
+    "crank": ((("position", "rad"), ("velocity", "rad/s")), (CRANK_JOINT_NAME,)),
+    "rpm": ((("data", "rev/min"),), ()),
+    "measuring_gear": ((("position", "rad"), ("velocity", "rad/s")), (GEAR_JOINT_NAME,)),
+    "torque": ((("effort", "N m"),), (TORQUE_JOINT_NAME,)),
+    "axial_probe": ((("position", "m"),), (PROBE_JOINT_NAME,)),
+}
+MODEL_CHANNELS = ("torsional", "longitudinal", "crank", "rpm")  # the model's own; the rest are the instruments'
 
 
 # [s] of samples the data writers keep for reliable subscribers that have not acknowledged them. Fast DDS

@@ -10,8 +10,8 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
 
 # Test modules that start shaft-ros or other ROS processes and talk to them over DDS (each test seconds long).
-E2E = {"test_analyze_misfire", "test_bag_ros", "test_feedback", "test_play_delivery", "test_scenario_node",
-       "test_sim_e2e", "test_stops", "test_stress_node", "test_wire_exact"}
+E2E = {"test_analyze_misfire", "test_bag_ros", "test_feedback", "test_foxglove_view", "test_play_delivery",
+       "test_scenario_node", "test_sim_e2e", "test_stops", "test_stress_node", "test_wire_exact"}
 # Test modules with DDS nodes in this process only.
 ROS = {"test_node_inprocess", "test_parameter_rules", "test_sensor_faults", "test_spectrum_node"}
 

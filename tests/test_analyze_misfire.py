@@ -31,6 +31,7 @@ from shaft_ros.node.analysis_node import AnalysisNode, replay_bag
 from shaft_ros.node.qos import dict_to_profile
 from shaft_ros.physics import kernel as K
 from shaft_ros.physics.params import load_params
+from shaft_ros.physics.scenario_run import Runner
 from shaft_ros.physics.sensors import true_columns
 from shaft_ros.physics.stepper import Samples, Stepper
 from shaft_ros.units import NS_PER_S
@@ -189,4 +190,41 @@ def test_limits_by_name_or_file_and_a_bad_one_in_one_line(tmp_path):
     bad = cli("analyze", "--bag", str(tmp_path), "--limits", "misfires")
     assert bad.returncode == 2
     assert bad.stderr.strip() == ("shaft-ros analyze: error: --limits 'misfires': neither a shipped set (misfire, "
-                                  "misfire_paper_stable) nor a file")
+                                  "misfire_ias, misfire_paper_stable) nor a file")
+
+
+def _ias_levels(rpm, cylinder=None, seconds=12.0):
+    """(levels, order-1 amplitudes [rad/s]) of every full window of the misfire_ias monitor over a ship run at
+    ``rpm`` from rest, healthy or with ``cylinder`` (1-6) cut out, reading the measuring gear's topic alone (and
+    the crank for the orders)."""
+    params = load_params("ship")
+    if cylinder is not None:
+        params = params.replace(cylinder_gas_scale=[0.0 if i == cylinder - 1 else 1.0 for i in range(6)])
+    runner = Runner(Stepper(params, 1000.0, rpm))
+    settings = misfire_limits("misfire_ias")
+    monitor = OrderMonitor(settings["window_s"], 1000.0, limits=[parse_limit(t) for t in settings["order_limits"]])
+    encoder = SampleEncoder()
+    levels, amplitudes = [], []
+    for k in range(500, round(seconds * 1000) + 1, 500):  # an update every 0.5 s, as the limit set says
+        chunk = runner.advance(k)
+        encoded = encoder.encode(np.round(chunk.samples.t * NS_PER_S).astype(np.int64), chunk.measured)
+        for key in ("crank", "measuring_gear"):
+            for data in encoded[key][0]:
+                monitor.add(I.absolute(I.DATA_TOPICS[key][0]), data)
+        results = [r for r in monitor.update() if r.quantity == "ias"]
+        if k / 1000 >= 4.7 + settings["window_s"] and results:  # settled (modes.settle_time) and a whole window
+            (result,) = results
+            levels.append(result.level)
+            amplitudes.append(result.orders[1.0].amplitude)
+    return levels, amplitudes
+
+
+@pytest.mark.parametrize("rpm", [105.0, 84.0, 63.0])
+def test_misfire_ias_finds_every_single_misfire_from_the_free_end_alone(rpm):
+    """misfire_ias.yaml's rule at rated, 80 % and 60 % speed: healthy OK in every window, each cylinder cut out
+    WARN in every window (cylinders 1 and 4, the weakest and the strongest at every speed, and one between)."""
+    healthy, _ = _ias_levels(rpm)
+    assert healthy and set(healthy) == {OK}
+    for cylinder in (1, 3, 4):
+        levels, amplitudes = _ias_levels(rpm, cylinder)
+        assert levels and set(levels) == {WARN}, (cylinder, amplitudes)

@@ -11,6 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_typestore
 
+from shaft_ros import interfaces as I
 from shaft_ros.bag.reader import BagReader
 from shaft_ros.physics.ground_truth import active_faults
 from shaft_ros.physics.params import load_params
@@ -68,7 +69,9 @@ def test_the_ground_truth_is_stamped_at_the_event_samples_and_repeated_each_seco
 
 def test_from_bag_re_makes_a_scenario_run_bit_for_bit(runs):
     a, b = _messages(runs[0]), _messages(runs[1])
-    assert len(a) == len(b) == 4 * 3000 + 4 + 3
+    gear = "/" + I.TOPIC_MEASURING_GEAR  # it publishes from its first counted revolution (0.57 s at 105 rpm) on
+    assert len([m for m in a if m[0] != gear]) == 6 * 3000 + 4 + 3
+    assert 3000 - 600 < len([m for m in a if m[0] == gear]) < 3000 - 570
     assert a == b
 
 

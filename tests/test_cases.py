@@ -31,7 +31,9 @@ from shaft_ros.physics.params import N_CYLINDERS, load_params
 
 DURATION, RATE, SETTLE = 8.0, 250.0, 2.0  # short: the whole pipeline in well under a minute
 ASSESS_STEP = 35.0  # the UR M68 sweeps a few speeds, the highest above lambda 1.05 (no tau_C there)
-TOPICS = {"/shaft/torsional", "/shaft/longitudinal", "/shaft/crank", "/shaft/rpm"}
+TOPICS = {"/shaft/torsional", "/shaft/longitudinal", "/shaft/crank", "/shaft/rpm", "/shaft/torque",
+          "/shaft/axial_probe"}
+GEAR = "/shaft/measuring_gear"  # from its first counted revolution on
 
 
 @pytest.fixture(scope="module")
@@ -46,9 +48,11 @@ def test_every_bag_reads_back_with_its_topics_and_samples(made):
     for name, case in manifest["cases"].items():
         with BagReader(out / name) as bag:
             assert bag.problems == []
-            assert set(bag.topics) == TOPICS | {"/shaft/faults"}
+            assert set(bag.topics) == TOPICS | {GEAR, "/shaft/faults"}
             expected = round(case["duration_s"] * case["sample_rate_hz"])
             assert {bag.topics[t].count for t in TOPICS} == {expected}, name
+            revolution = 60.0 / case["rpm"] * case["sample_rate_hz"]  # [samples] at the start speed (a sweep speeds up)
+            assert expected - 1.1 * revolution < bag.topics[GEAR].count < expected, name
             # The ground truth: healthy from the first recorded sample, repeated once a second.
             timeline = fault_timeline(bag)
             assert [(state.stamp_ns, state.faults) for state in timeline] == [(bag.start_ns, [])], name

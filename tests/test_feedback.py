@@ -88,7 +88,8 @@ def test_analyze_logs_what_it_watches_and_each_level_change(tmp_path):
     lines = result.stderr.splitlines()
     shipped = yaml.safe_load(LIMITS.read_text())["/**"]["ros__parameters"]["order_limits"]
     quantity, order, warn, error = shipped[0].split(":")
-    assert "analysing /shaft/torsional, /shaft/longitudinal, /shaft/crank from a recording: 4 s hann windows" in (
+    assert ("analysing /shaft/torsional, /shaft/longitudinal, /shaft/measuring_gear, /shaft/torque, /shaft/crank "
+            "from a recording: 4 s hann windows") in (
         lines[0]) and f"order limits: {quantity} order {order} WARN {float(warn):g} ERROR {float(error):g}" in lines[0]
     changes = [re.search(r"\[(\w+)\] .*: torsional propeller_crank1: (\w+) -> (\w+) at ([\d.]+) s of the data", line)
                for line in lines[1:]]

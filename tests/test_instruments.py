@@ -7,11 +7,15 @@ import math
 import numpy as np
 import pytest
 
+from shaft_ros.errors import ParameterError
 from shaft_ros.physics import kernel as K
 from shaft_ros.physics.batch import simulate
 from shaft_ros.physics.instruments import FREE_END, MeasuringGear, Transducer, mass_angles, mass_axial
 from shaft_ros.physics.model import Model
 from shaft_ros.physics.params import load_params
+from shaft_ros.physics.scenario_run import Runner
+from shaft_ros.physics.sensors import parse_sensor_fault
+from shaft_ros.physics.stepper import Stepper
 
 SHIP = load_params("ship")
 RATE = 5000.0  # [Hz] samples: about 24 per tooth of a 120-tooth wheel at 105 rpm
@@ -152,3 +156,127 @@ def test_gain_offset_bandwidth_and_range_of_the_telemetry():
         assert amplitude / 1e5 == pytest.approx(abs((1 - pole) / (1 - pole / z)), rel=1e-4)
     clipped = Transducer(rate, full_scale=1e6).measure(np.full(5, 3e6))
     assert np.all(clipped == 1e6)
+
+
+# -- the instruments in a run: what the data topics report (physics.sensors.SensorChain, the node's path) ------
+
+def _measured(faults=(), rpm=105.0, seconds=9.0, rate=1000.0, params=SHIP):
+    """(Samples, Measured) of a run with the sensor ``faults`` (mappings) set from its start."""
+    runner = Runner(Stepper(params, rate, rpm), seed=3)
+    for fault in faults:
+        runner.sensors.set(parse_sensor_fault(fault)[0], 0)
+    chunk = runner.advance(round(seconds * rate))
+    return chunk.samples, chunk.measured
+
+
+@pytest.fixture(scope="module")
+def healthy():
+    return _measured()
+
+
+def test_the_topics_report_the_gear_torque_and_probe_of_the_physics(healthy):
+    samples, measured = healthy
+    weights = Model(SHIP).coefficients[K.C_WEIGHT0:K.C_WEIGHT0 + 7]
+    theta, theta_dot = mass_angles(samples, weights)
+    # the gear: nothing until one revolution is counted (60 / 105 s), then every sample
+    kept = measured.keep["measuring_gear"]
+    assert not kept[:570].any() and kept[580:].all()
+    vib, ias = (c[:, 0] for c in measured.columns["measuring_gear"])
+    settled = samples.t > SETTLED
+    # the topic is the gear's reading of the free end's motion (the instrument against the physics: above)
+    gear = MeasuringGear(SHIP.gear_teeth, SHIP.gear_counter_hz)
+    held_vib, held_ias = gear.measure(samples.t, theta[:, FREE_END], theta_dot[:, FREE_END])
+    assert np.array_equal(ias, held_ias, equal_nan=True) and np.array_equal(vib, held_vib, equal_nan=True)
+    # a held per-tooth mean passes order k at about sinc^2(pi k / N) (the mean over an interval, the hold over
+    # the next): the firing order 6 of a 60-tooth gear at 0.968, over whole revolutions of the settled run
+    revs = np.floor(samples.crank_angle / (2 * math.pi))
+    whole = settled & (revs > revs[settled][0]) & (revs < revs[-1])
+    wave = np.exp(-6j * samples.crank_angle[whole])
+    model, read = (abs(2 * np.mean(x[whole] * wave)) for x in (theta_dot[:, FREE_END], ias))
+    assert model > 0.05  # [rad/s]: the free end vibrates at the firing order
+    assert read / model == pytest.approx(np.sinc(6 / 60) ** 2, rel=0.03)
+    assert np.mean(ias[settled]) == pytest.approx(105 * 2 * math.pi / 60, rel=1e-4)
+    assert abs(np.mean(vib[settled])) < 0.05 * np.ptp(vib[settled])  # about the mean rotation
+    # torque: k_t beta of the shaft line to the telemetry's 16-bit step over +/- 4 MN m
+    (torque,) = measured.columns["torque"]
+    elastic = SHIP.k_t_effective[0] * samples.beta[:, 0]
+    assert np.max(np.abs(torque[settled, 0] - elastic[settled])) < 0.02 * np.ptp(elastic[settled])
+    # axial probe: x_7 against the hull, within its 10 kHz corner and 16 bits over +/- 5 mm
+    (axial,) = measured.columns["axial_probe"]
+    fore = mass_axial(samples)[:, FREE_END]
+    assert np.max(np.abs(axial[settled, 0] - fore[settled])) < 0.05 * np.ptp(fore[settled])
+
+
+def test_any_batching_reports_the_same(healthy):
+    samples, measured = healthy
+    runner = Runner(Stepper(SHIP, 1000.0, 105.0), seed=3)
+    pieces = [runner.advance(k).measured for k in (7, 500, 3001, 9000)]
+    for key in ("measuring_gear", "torque", "axial_probe"):
+        for i, column in enumerate(measured.columns[key]):
+            assert np.array_equal(np.concatenate([p.columns[key][i] for p in pieces]), column, equal_nan=True), key
+
+
+def _gear_ias(measured):
+    return measured.columns["measuring_gear"][1][:, 0]
+
+
+def test_missing_and_extra_pulses_read_as_one_tooth(healthy):
+    samples, clean = healthy
+    settled = samples.t > SETTLED
+    p = 0.05
+    _, missing = _measured([{"kind": "missing_pulses", "channel": "measuring_gear", "probability": p}])
+    ratio = _gear_ias(missing)[settled] / _gear_ias(clean)[settled]
+    # a lost pulse doubles one interval: the IAS halves for that interval (held over its samples)
+    halved = np.diff((np.abs(ratio - 0.5) < 0.05).astype(int)) == 1
+    pulses = 60 * 105 / 60 * (samples.t[settled][-1] - SETTLED)
+    assert halved.sum() == pytest.approx(p * pulses, rel=0.4)  # 21 expected: a count's spread is 4.6
+    _, extra = _measured([{"kind": "extra_pulses", "channel": "measuring_gear", "probability": p}])
+    high = np.diff((_gear_ias(extra)[settled] / _gear_ias(clean)[settled] > 1.5).astype(int)) == 1
+    assert high.sum() == pytest.approx(p * pulses, rel=0.4)
+
+
+def test_a_butt_joint_is_a_spike_once_a_revolution(healthy):
+    samples, clean = healthy
+    settled = samples.t > SETTLED
+    _, joint = _measured([{"kind": "butt_joint", "channel": "measuring_gear", "error": 0.2}])
+    ratio = _gear_ias(joint)[settled] / _gear_ias(clean)[settled]
+    low = np.flatnonzero(np.diff((ratio < 1 / 1.1).astype(int)) == 1)  # the interval before tooth 0: 1.2 pitch
+    assert len(low) == pytest.approx(105 / 60 * (samples.t[-1] - SETTLED), abs=1)
+    assert np.diff(samples.t[settled][low]) == pytest.approx(60 / 105, abs=0.012)  # once a revolution
+    assert ratio[low + 1].min() == pytest.approx(1 / 1.2, rel=0.01)
+
+
+def test_a_tooth_spacing_error_repeats_every_revolution_and_is_seeded(healthy):
+    samples, clean = healthy
+    fault = {"kind": "tooth_spacing", "channel": "measuring_gear", "std": 0.01}
+    _, spaced = _measured([fault])
+    error = _gear_ias(spaced) / _gear_ias(clean) - 1
+    settled = samples.t > SETTLED
+    assert 0.005 < np.std(error[settled]) < 0.03  # two teeth's errors per interval, each of std 0.01 pitch
+    # the pattern of the wheel: the same one revolution later (up to the vibration's change of tooth timing)
+    per_rev = round(60 / 105 * 1000)
+    a, b = error[6000:7000], error[6000 + per_rev:7000 + per_rev]
+    assert np.corrcoef(a, b)[0, 1] > 0.6
+    # the seed makes the same wheel
+    assert np.array_equal(_gear_ias(_measured([fault])[1]), _gear_ias(spaced), equal_nan=True)
+
+
+def test_a_telemetry_dropout_and_the_sensor_faults_apply_to_the_instruments(healthy):
+    samples, clean = healthy
+    _, faulted = _measured([{"kind": "dropout", "channel": "torque", "rate": 2.0, "length": 0.05},
+                            {"kind": "bias", "channel": "axial_probe/position", "offset": 1e-4}])
+    kept = faulted.keep["torque"]
+    assert 0.5 < kept.mean() < 0.99
+    assert np.array_equal(faulted.columns["torque"][0], clean.columns["torque"][0])  # messages missing, not changed
+    assert np.allclose(faulted.columns["axial_probe"][0] - clean.columns["axial_probe"][0], 1e-4, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("fault, message", [
+    ({"kind": "butt_joint", "channel": "measuring_gear/velocity", "error": 0.1}, "name its topic alone"),
+    ({"kind": "missing_pulses", "channel": "torque", "probability": 0.1}, "name its topic alone"),
+    ({"kind": "tooth_spacing", "channel": "measuring_gear", "std": 0.5}, "std: must be a number above 0"),
+    ({"kind": "extra_pulses", "channel": "measuring_gear", "probability": 1.0}, "probability: must be"),
+])
+def test_gear_faults_refuse_what_they_cannot_be(fault, message):
+    with pytest.raises(ParameterError, match=message):
+        parse_sensor_fault(fault)

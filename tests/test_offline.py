@@ -104,8 +104,12 @@ def test_help_lists_every_command_without_importing_ros(no_ros):
 def test_simulate_out_writes_a_bag_that_bag_info_lists(no_ros, sweep):
     info = no_ros.shaft_ros("bag", "info", str(sweep)).stdout
     lines = topic_lines(info)
-    for topic, type_name in DATA_TOPICS.values():
-        assert f"Type: {type_name} | Count: {int(RATE * SECONDS)} |" in lines[absolute(topic)]
+    for key, (topic, type_name) in DATA_TOPICS.items():
+        if key == "measuring_gear":  # from its first counted revolution on: 0.57 s at 105 rpm
+            count = int(re.search(r"Count: (\d+) ", lines[absolute(topic)]).group(1))
+            assert RATE * (SECONDS - 0.6) < count < RATE * (SECONDS - 0.57)
+        else:
+            assert f"Type: {type_name} | Count: {int(RATE * SECONDS)} |" in lines[absolute(topic)]
 
 
 def test_bag_recover_rebuilds_a_truncated_file(no_ros, sweep, tmp_path):

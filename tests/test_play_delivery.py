@@ -102,11 +102,14 @@ def test_rate_1_delivers_every_message_in_order(tmp_path, subscribers):
 
 def test_rate_0_delivers_every_message_of_every_topic_in_order(tmp_path, subscribers):
     bag = tmp_path / "run"
-    record_default_run(bag, 10)  # 10 s of the node's four topics at 1 kHz: 40 000 messages
+    record_default_run(bag, 10)  # 10 s of the node's seven topics at 1 kHz: 69 424 messages
     topics, expected = _expected(bag)
     # ... and the ground truth (transient local): at the first sample and on each whole second after it.
-    data_topics = [absolute(topic) for topic, _ in DATA_TOPICS.values()]
-    assert {t: len(m) for t, m in expected.items()} == {**dict.fromkeys(data_topics, 10_000), "/shaft/faults": 11}
+    data_topics = [absolute(topic) for key, (topic, _) in DATA_TOPICS.items() if key != "measuring_gear"]
+    gear = absolute(DATA_TOPICS["measuring_gear"][0])  # from its first counted revolution (0.57 s at 105 rpm) on
+    assert {t: len(m) for t, m in expected.items() if t != gear} == {**dict.fromkeys(data_topics, 10_000),
+                                                                     "/shaft/faults": 11}
+    assert 10_000 - 600 < len(expected[gear]) < 10_000 - 570
     for topic, type_name in topics.items():
         subscribers.subscribe(topic, type_name)
     played = _play(subscribers, bag, "--rate", "0", expected=expected)

@@ -96,7 +96,7 @@ BAD = [
      r"events\[0\] \(at 10 s\): unknown key 'rpm' \(an event has 'at' and one of speed, set, ice, sensor\)"),
     (EV + "  - {at: 10, sensor: {torsional: dropout}}",
      r"events\[0\] \(at 10 s\): sensor: kind: must be one of gain, bias, drift, noise, spikes, quantization, "
-     r"stuck, dropout, got None"),
+     r"stuck, dropout, tooth_spacing, butt_joint, missing_pulses, extra_pulses, got None"),
     (EV + "  - {at: 10, sensor: {kind: noise, channel: torsional, std: 1}}",
      r"events\[0\] \(at 10 s\): sensor: channel 'torsional': name a field of torsional: torsional/position, "),
     (EV + "  - {at: 10, sensor: {kind: noise, channel: torsional/position/crank9, std: 1}}",

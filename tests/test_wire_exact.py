@@ -42,8 +42,17 @@ from shaft_ros.wire.encode import SampleEncoder
 BAGS = Path(__file__).resolve().parent.parent / "bags"
 SHIPPED = sorted(p.parent.name for p in BAGS.glob("*/metadata.yaml"))
 ARRAYS = ("position", "velocity", "effort")
-# [B] per message of each data topic: 6 segment joints, the one crank joint (effort empty), a Float64
-SIZES = {"torsional": 316, "longitudinal": 316, "crank": 72, "rpm": 12}
+# [B] per message of each data topic: 6 segment joints, the one crank joint (effort empty), a Float64, the
+# instruments' one joint each (the gear's angle and speed, the torque's effort, the probe's position)
+SIZES = {"torsional": 316, "longitudinal": 316, "crank": 72, "rpm": 12, "measuring_gear": 80, "torque": 60,
+         "axial_probe": 60}
+GEAR = "/" + I.TOPIC_MEASURING_GEAR
+
+
+def assert_gear_counts_from_its_first_revolution(found, n, rate, rpm):
+    """The measuring gear publishes from the first revolution it counted on: n samples less one revolution's."""
+    missing = n - found.pop(GEAR)[0]
+    assert 60.0 / rpm * rate <= missing <= 60.0 / rpm * rate * (1 + 2 / 60) + 1
 
 
 @pytest.fixture(scope="module")
@@ -142,10 +151,11 @@ def sim_bag(tmp_path_factory):
 
 def test_recorded_run_decodes_in_every_reader(sim_bag):
     found = assert_every_message_decodes_everywhere(sim_bag)
-    data = dict.fromkeys(("/" + topic for topic, _ in I.DATA_TOPICS.values()), 2000)  # 2 s at 1000 Hz
-    assert {t: n for t, (n, _) in found.items() if t in data} == data
     assert {"/" + topic: found["/" + topic][1] for topic, _ in I.DATA_TOPICS.values()} == {
         "/" + I.DATA_TOPICS[key][0]: {size} for key, size in SIZES.items()}
+    assert_gear_counts_from_its_first_revolution(found, 2000, 1000.0, 105.0)
+    data = {"/" + topic: 2000 for topic, _ in I.DATA_TOPICS.values() if "/" + topic != GEAR}  # 2 s at 1000 Hz
+    assert {t: n for t, (n, _) in found.items() if t in data} == data
     assert found[I.TOPIC_CLOCK][0] > 0 and found[I.TOPIC_CLOCK][1] == {12}
 
 
@@ -154,9 +164,12 @@ def test_case_bag_decodes_in_every_reader(tmp_path):
     case = dataclasses.replace(build_cases()[0], duration_s=1.0, settle_s=0.2, sample_rate_hz=200.0)
     CaseRun(case).record(tmp_path / case.name)
     found = assert_every_message_decodes_everywhere(tmp_path / case.name)
-    # 200 samples of each data topic; the ground truth at the first sample (0.205 s) and its repeat at 1 s.
-    assert {t: n for t, (n, _) in found.items()} == {**{"/" + topic: 200 for topic, _ in I.DATA_TOPICS.values()},
-                                                     I.absolute(I.TOPIC_FAULTS): 2}
+    # 200 samples of each data topic (the gear's from its first revolution on); the ground truth at the first
+    # sample (0.205 s) and its repeat at 1 s.
+    assert_gear_counts_from_its_first_revolution(found, 200, 200.0, case.rpm)
+    assert {t: n for t, (n, _) in found.items()} == {
+        **{"/" + topic: 200 for topic, _ in I.DATA_TOPICS.values() if "/" + topic != GEAR},
+        I.absolute(I.TOPIC_FAULTS): 2}
 
     # The analysis reads the 72-byte crank messages (column-wise, as fixed-layout messages) as rclpy does.
     crank = "/" + I.TOPIC_CRANK

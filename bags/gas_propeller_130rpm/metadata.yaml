@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 19998000000
   starting_time:
     nanoseconds_since_epoch: 16002000000
-  message_count: 40021
+  message_count: 69787
   topics_with_message_count:
   - topic_metadata:
       name: /shaft/torsional
@@ -96,6 +96,72 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
     message_count: 10000
   - topic_metadata:
+      name: /shaft/measuring_gear
+      type: sensor_msgs/msg/JointState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 2500
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: system_default
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+    message_count: 9766
+  - topic_metadata:
+      name: /shaft/torque
+      type: sensor_msgs/msg/JointState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 2500
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: system_default
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+    message_count: 10000
+  - topic_metadata:
+      name: /shaft/axial_probe
+      type: sensor_msgs/msg/JointState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 2500
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: system_default
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+    message_count: 10000
+  - topic_metadata:
       name: /shaft/faults
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
@@ -127,6 +193,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 16002000000
     duration:
       nanoseconds: 19998000000
-    message_count: 40021
+    message_count: 69787
   custom_data: null
   ros_distro: jazzy

@@ -6,6 +6,7 @@ graphs, so the node and the bag replay share it and it can be tested on arrays.
 """
 
 import dataclasses
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
@@ -17,14 +18,19 @@ from shaft_ros.analysis.run_arrays import Gaps, RunData, gaps_problem, run_from_
 from shaft_ros.analysis.run_spectrum import channel_spectra
 from shaft_ros.analysis.spectrum import Spectrum
 from shaft_ros.errors import AnalysisError
-from shaft_ros.interfaces import TOPIC_CRANK, VIBRATIONS, absolute
+from shaft_ros.interfaces import TOPIC_CRANK, TOPIC_MEASURING_GEAR, TOPIC_TORQUE, VIBRATIONS, absolute
 from shaft_ros.units import NS_PER_S
 from shaft_ros.wire.decode import decode_joint_states
 from shaft_ros.wire.encode import SampleEncoder
 
-__all__ = ["ChannelResult", "LEVELS", "MISSING_WARN", "OrderMonitor", "STALE_S", "on_order_grid", "parse_limit"]
+__all__ = ["ChannelResult", "INSTRUMENTS", "LEVELS", "MISSING_WARN", "OrderMonitor", "STALE_S", "on_order_grid",
+    "parse_limit"]
 
 QUANTITY_TOPICS = {name: v.topic for name, v in VIBRATIONS.items()}
+# What the ship's instruments read, as quantities: name -> (topic, the JointState array it is, symbol, unit). The
+# measuring gear's IAS is the free-end speed a misfire detector watches; the torque is the shaft line's.
+INSTRUMENTS = {"ias": (absolute(TOPIC_MEASURING_GEAR), "velocity", "omega", "rad/s"),
+               "torque": (absolute(TOPIC_TORQUE), "effort", "T", "N m")}
 # The nominal shear stress [Pa] of the segments with a class-rule limit, from the torsional topic's effort (the
 # segment torques): an optional quantity of the monitor (OrderMonitor ``stress``).
 STRESS = "stress"
@@ -44,26 +50,47 @@ STALE_S = 3.0
 @dataclass(frozen=True, kw_only=True)
 class OrderLimit:
     """Amplitude limits [topic unit; Pa for stress] of engine ``order`` on every channel of ``quantity``
-    ("torsional", "longitudinal" or "stress")."""
+    ("torsional", "longitudinal", "stress" or an INSTRUMENTS name: "ias", "torque"), at the speed ``rpm``
+    [rev/min] and scaled by (mean speed of the window / rpm) ** ``exponent`` at others (exponent 0: the same at
+    every speed, the default)."""
 
     quantity: str
     order: float
     warn: float
     error: float
+    exponent: float = 0.0
+    rpm: float = 1.0
+
+    def bounds(self, rpm: float) -> tuple[float, float]:
+        """(WARN, ERROR) [the quantity's unit] at a window's mean speed ``rpm`` [rev/min]."""
+        scale = (rpm / self.rpm) ** self.exponent if self.exponent else 1.0
+        return self.warn * scale, self.error * scale
+
+    def words(self) -> str:
+        law = f" x (n / {self.rpm:g} rpm)^{self.exponent:g}" if self.exponent else ""
+        return f"{self.quantity} order {self.order:g} WARN {self.warn:g} ERROR {self.error:g}{law}"
 
 
 def parse_limit(text: str) -> OrderLimit:
-    """``"QUANTITY:ORDER:WARN:ERROR"`` (e.g. ``"longitudinal:6:2e-5:5e-5"``) -> :class:`OrderLimit`."""
+    """``"QUANTITY:ORDER:WARN:ERROR"`` (e.g. ``"longitudinal:6:2e-5:5e-5"``), or with a speed law
+    ``"QUANTITY:ORDER:WARN:ERROR:EXPONENT@RPM"`` (limits at RPM, scaled by (n / RPM) ** EXPONENT at a window's mean
+    speed n, e.g. ``"ias:1:1.2e-2:1.2e-1:2@105"``) -> :class:`OrderLimit`."""
     parts = text.split(":")
+    law = parts.pop() if len(parts) == 5 else None
     try:
         quantity, order, warn, error = parts[0], *map(float, parts[1:])
+        exponent, rpm = (0.0, 1.0) if law is None else map(float, law.split("@"))
     except ValueError:
-        raise AnalysisError(f"order limit {text!r} is not QUANTITY:ORDER:WARN:ERROR with numbers") from None
-    if quantity not in (*QUANTITY_TOPICS, STRESS):
-        raise AnalysisError(f"order limit {text!r}: quantity must be one of {', '.join((*QUANTITY_TOPICS, STRESS))}")
+        raise AnalysisError(f"order limit {text!r} is not QUANTITY:ORDER:WARN:ERROR[:EXPONENT@RPM] with numbers"
+                            ) from None
+    if not (math.isfinite(exponent) and math.isfinite(rpm) and rpm > 0):
+        raise AnalysisError(f"order limit {text!r}: the speed law needs a finite exponent and RPM > 0")
+    known = (*QUANTITY_TOPICS, STRESS, *INSTRUMENTS)
+    if quantity not in known:
+        raise AnalysisError(f"order limit {text!r}: quantity must be one of {', '.join(known)}")
     if not 0 < warn <= error or not order > 0:
         raise AnalysisError(f"order limit {text!r}: need order > 0 and 0 < WARN <= ERROR")
-    return OrderLimit(quantity=quantity, order=order, warn=warn, error=error)
+    return OrderLimit(quantity=quantity, order=order, warn=warn, error=error, exponent=exponent, rpm=rpm)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -123,8 +150,9 @@ class _Ring:
 class OrderMonitor:
     """Rolling analysis of the latest ``window_s`` [s] of the vibration topics at up to ``sample_rate_hz`` [Hz].
 
-    ``add(topic, data)`` queues a serialized JointState of ``/shaft/torsional``, ``/shaft/longitudinal``
-    or ``/shaft/crank``; ``update()`` decodes the queue and returns a :class:`ChannelResult` per channel.
+    ``add(topic, data)`` queues a serialized JointState of ``/shaft/torsional``, ``/shaft/longitudinal``,
+    ``/shaft/crank`` or an instrument's topic (INSTRUMENTS: the measuring gear's IAS, the shaft torque);
+    ``update()`` decodes the queue and returns a :class:`ChannelResult` per channel of what came.
     The window is the last ``window_s`` of stamps of each topic; messages missing from its stamp grid are
     filled in and counted (run_arrays.run_from_columns). ``stress`` ({segment name: nominal shear stress per unit
     torque [Pa / N m]}, e.g. of analysis.class_rules for the segments with a limit) adds the quantity "stress":
@@ -142,9 +170,10 @@ class OrderMonitor:
         self.stress = dict(stress or {})
         if any(lim.quantity == STRESS for lim in self.limits) and not self.stress:
             raise AnalysisError("a stress order limit needs the stress of the segments (no segment has a limit)")
-        self.quantities = {**QUANTITY_TOPICS, **({STRESS: QUANTITY_TOPICS["torsional"]} if self.stress else {})}
+        self.quantities = {**QUANTITY_TOPICS, **({STRESS: QUANTITY_TOPICS["torsional"]} if self.stress else {}),
+                           **{q: topic for q, (topic, *_) in INSTRUMENTS.items()}}
         self.topics = {**self.quantities, "crank": absolute(TOPIC_CRANK)}
-        self._by_topic = {t: q for q, t in {**QUANTITY_TOPICS, "crank": self.topics["crank"]}.items()}
+        self._by_topic = {t: q for q, t in self.topics.items() if q != STRESS}
         self._pending: dict[str, list[bytes]] = {q: [] for q in self._by_topic.values()}
         self._rings = {q: _Ring(capacity) for q in self.topics}
         self._names: dict[str, tuple[str, ...]] = {}  # quantity -> its channels
@@ -179,7 +208,10 @@ class OrderMonitor:
                 # decode_joint_states decodes every array (None is for a bulk plan's arrays left out)
                 assert cols.position is not None and cols.velocity is not None and cols.effort is not None
                 self._names[quantity] = cols.names
-                self._rings[quantity].extend(cols.stamp_ns, np.hstack([cols.position, cols.velocity]))
+                if quantity in INSTRUMENTS:
+                    self._rings[quantity].extend(cols.stamp_ns, getattr(cols, INSTRUMENTS[quantity][1]))
+                else:
+                    self._rings[quantity].extend(cols.stamp_ns, np.hstack([cols.position, cols.velocity]))
                 fresh.add(quantity)
                 if quantity == "torsional" and self.stress:
                     index = [cols.names.index(name) for name in self.stress]
@@ -217,9 +249,13 @@ class OrderMonitor:
         lead = max(0, points - int(round(t[-1] * rate)) - 1)
         k = len(self._names[quantity])
         run = run_from_columns(self.topics[quantity], self._names[quantity], t, values[:, :k].T,
-                               None if quantity == STRESS else values[:, k:].T,
+                               values[:, k:].T if quantity in QUANTITY_TOPICS else None,
                                stamp_seconds(crank_stamp, stamp[0]), crank[:, 0], crank[:, 1], lead=lead)
-        return dataclasses.replace(run, symbol="tau", unit="Pa") if quantity == STRESS else run
+        if quantity == STRESS:
+            return dataclasses.replace(run, symbol="tau", unit="Pa")
+        if quantity in INSTRUMENTS:
+            return dataclasses.replace(run, symbol=INSTRUMENTS[quantity][2], unit=INSTRUMENTS[quantity][3])
+        return run
 
     def update(self, now_ns: int | None = None) -> list[ChannelResult]:
         """Spectra and verdicts of every channel received so far: a list of :class:`ChannelResult`.
@@ -287,9 +323,10 @@ class OrderMonitor:
         for limit in (lim for lim in self.limits if lim.quantity == quantity):
             peak = amplitude_at(spectrum, limit.order)
             measured[limit.order] = peak
-            here = ERROR if peak.amplitude >= limit.error else WARN if peak.amplitude >= limit.warn else OK
+            warn, error = limit.bounds(spectrum.hz_per_order * 60.0)  # the window's mean speed [rev/min]
+            here = ERROR if peak.amplitude >= error else WARN if peak.amplitude >= warn else OK
             if here > level:
-                bound = limit.error if here == ERROR else limit.warn
+                bound = error if here == ERROR else warn
                 level, worst = here, (f"order {limit.order:g}: {peak.amplitude:.4g} {spectrum.unit} "
                                       f">= {LEVELS[here]} limit {bound:.4g}")
         if filling is not None:

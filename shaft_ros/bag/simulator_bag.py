@@ -17,7 +17,7 @@ from shaft_ros import interfaces as I
 from shaft_ros.bag.run_record import RunRecord
 from shaft_ros.bag.writer import BagWriter
 from shaft_ros.physics.ground_truth import Fault, FaultChange
-from shaft_ros.physics.sensors import Measured, true_columns
+from shaft_ros.physics.sensors import Measured, SensorChain
 from shaft_ros.units import NS_PER_S
 from shaft_ros.wire.encode import SampleEncoder
 from shaft_ros.wire.faults import encode_faults
@@ -38,7 +38,8 @@ class SimulatorBag:
 
     ``write(encoded)`` takes what ``wire.encode.SampleEncoder.encode`` returns ({topic key: (messages,
     stamps [ns])}); ``write_samples(samples, measured)`` encodes what the topics report of a Samples batch
-    (physics.sensors.Measured; default: healthy sensors) on the grid t = k / sample_rate itself;
+    (physics.sensors.Measured; default: healthy sensors and instruments, the run's params throughout) on the grid
+    t = k / sample_rate itself;
     ``write_chunk(chunk)`` a physics.scenario_run.RunChunk, sensor faults and ground truth included.
     """
 
@@ -46,6 +47,8 @@ class SimulatorBag:
         sample_rate = record.sample_rate_hz
         self.writer = BagWriter(path, compression=compression, flush_interval_s=None)
         self.encoder = SampleEncoder()
+        self._params = record.params
+        self._healthy = SensorChain(sample_rate)  # what healthy sensors and instruments report of plain Samples
         self.period_ns = round(NS_PER_S / sample_rate)
         prefix = namespace.rstrip("/") + "/"
         self.topics = {key: prefix + topic for key, (topic, _) in I.DATA_TOPICS.items()}
@@ -65,7 +68,9 @@ class SimulatorBag:
         if len(samples) == 0:
             return
         stamps = (samples.t * NS_PER_S / self.period_ns).round().astype("int64") * self.period_ns
-        self.write(self.encoder.encode(stamps, true_columns(samples) if measured is None else measured))
+        if measured is None:
+            measured = self._healthy.measure(samples, self._params)
+        self.write(self.encoder.encode(stamps, measured))
 
     def _repeat_faults(self, before: int) -> None:
         """The 1 Hz repeats of the state in effect at the whole seconds before sample ``before``."""

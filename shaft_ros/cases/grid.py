@@ -17,7 +17,7 @@ from shaft_ros.bag.metadata import RUN_PARAMETERS_RECORD
 from shaft_ros.bag.reader import BagReader
 from shaft_ros.bag.run_record import RunRecord
 from shaft_ros.errors import AnalysisError
-from shaft_ros.interfaces import DATA_TOPICS, TYPE_JOINT_STATE, VIBRATIONS, absolute
+from shaft_ros.interfaces import DATA_TOPICS, MODEL_CHANNELS, TYPE_JOINT_STATE, VIBRATIONS, absolute
 from shaft_ros.physics.sensors import CHANNELS, true_columns
 from shaft_ros.units import NS_PER_S
 from shaft_ros.wire.decode import decode_float64, decode_joint_states
@@ -82,7 +82,9 @@ def load_grid(path):
         messages: dict[str, list] = {key: [] for key in DATA_TOPICS}
         for message in bag.messages(list(keys)):  # one pass: every chunk holds all the topics
             messages[keys[message.topic]].append(message)
-        read = {key: _decoded(key, found, path) for key, found in messages.items()}
+        # the instruments' topics are absent from bags made before them
+        read = {key: _decoded(key, found, path) for key, found in messages.items()
+                if found or key in MODEL_CHANNELS}
     index = {key: np.round(stamps / period_ns).astype(np.int64) for key, (stamps, _) in read.items()}
     first = int(min(k.min() for k in index.values()))
     n = int(max(k.max() for k in index.values())) - first + 1

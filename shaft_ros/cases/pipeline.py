@@ -36,7 +36,9 @@ from shaft_ros.progress import Progress
 
 __all__ = ["MAX_BAG_BYTES", "generate"]
 
-MAX_BAG_BYTES = 5 * 1024 * 1024  # each bag must stay small enough to live in the repository
+# Each bag must stay small enough to live in the repository: 6 MiB, since the instruments' three topics joined the
+# model's four (5 MiB before), which keeps the scenarios' 12 000 samples (scenario_runs.BAG_SAMPLES).
+MAX_BAG_BYTES = 6 * 1024 * 1024
 MIN_STEADY_S = 2.0  # shortest analysed part [s]: ~3.5 revolutions at 105 rpm, order resolution ~0.3
 
 

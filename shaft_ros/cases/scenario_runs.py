@@ -26,8 +26,9 @@ __all__ = ["BAG_SAMPLES", "PRESET", "RATES", "SENSOR", "ScenarioSpec", "descript
     "fault_free_twin", "load_spec", "record_scenario", "scenario_sample_rate"]
 
 PRESET = DEFAULT_PRESET  # the shipped scenarios run on the ship; a scenario's own ``params`` go over it
-# Samples per scenario bag: four topics cost ~385 bytes a sample in zstd MCAP (3.65 MiB for the cases' 10 000),
-# so 12 000 stay near 4.4 MiB, under the 5 MiB a bag may take in the repository.
+# Samples per scenario bag: the seven data topics (the model's four, the instruments' three) cost ~470 bytes a
+# sample in zstd MCAP (4.37 MiB for the cases' 10 000), so 12 000 stay near 5.4 MiB, under the 6 MiB a bag may
+# take in the repository (pipeline.MAX_BAG_BYTES).
 BAG_SAMPLES = 12_000
 RATES = (1000.0, 500.0, 250.0, 200.0, 125.0, 100.0)  # output rates [Hz] tried, highest first: 0.1 ms steps divide each
 SENSOR = "sensor"  # the event kind of a sensor fault (physics.scenario): it changes what is reported, not the physics

@@ -18,6 +18,7 @@ from shaft_ros.cases.catalog import DIRECTIONS
 from shaft_ros.cases.grid import window_run
 from shaft_ros.cases.orders import MAX_ORDER
 from shaft_ros.cases.signatures import whole_orders
+from shaft_ros.interfaces import MODEL_CHANNELS
 from shaft_ros.physics.sensors import CHANNELS, parse_sensor_fault
 
 __all__ = ["MIN_ORDER", "SensorSignature", "TWO_PI", "sensor_signature"]
@@ -129,9 +130,10 @@ def _fault(kind, channel):
 
 
 def _value_channels():
-    """Every reported value as (topic, field, joint index, or None for shaft/rpm's one value)."""
-    return [(topic, field, j) for topic, (fields, joints) in CHANNELS.items() for field, _ in fields
-            for j in (range(len(joints)) if joints else [None])]
+    """Every reported value of the model's topics as (topic, field, joint index, or None for shaft/rpm's one
+    value): the physics grid holds the model's state, not what the instruments make of it."""
+    return [(topic, field, j) for topic in MODEL_CHANNELS for field, _ in CHANNELS[topic][0]
+            for j in (range(len(CHANNELS[topic][1])) if CHANNELS[topic][1] else [None])]
 
 
 def _name(topic, field, j):
@@ -288,7 +290,7 @@ def sensor_signature(record, truth, states):
     clean = True
     for state in (s for s in states if not s.sensor):
         mine, theirs = _common(record, truth, *_shaped(state, record.sample_rate))
-        clean &= all(record.present[t][mine].all() for t in record.present) and not _differing(record, truth, mine,
-                                                                                                 theirs)
+        clean &= all(record.present[t][mine].all() for t in MODEL_CHANNELS) and not _differing(record, truth, mine,
+                                                                                                  theirs)
     return SensorSignature(tuple(stretches), tuple(dict.fromkeys(differing)), tuple(dict.fromkeys(named)),
                            len(_value_channels()), clean, _trace(record, truth, stretches))

@@ -6,12 +6,16 @@ passed with ``--ros-args``, e.g. ``--ros-args -r __ns:=/ship1 -p ramp_rate:=5.0`
 
 import os
 import sys
+from typing import Any
 
 from shaft_ros.cli import stopping
 from shaft_ros.errors import CliError
 from shaft_ros.physics.params import DEFAULT_PRESET
 
-__all__ = ["STATUS_PERIOD", "add_arguments", "parameter_overrides", "run"]
+# foxglove_bridge listens on 8765; the Foxglove view takes the next port, so both can run on one machine
+DEFAULT_ADDRESS = "127.0.0.1:8766"
+
+__all__ = ["DEFAULT_ADDRESS", "STATUS_PERIOD", "add_arguments", "parameter_overrides", "parse_address", "run"]
 
 STATUS_PERIOD = 0.25  # [s] between refreshes of the terminal status line
 CLEAR_LINE = "\r\033[K"  # to column 0, erase the line
@@ -41,6 +45,23 @@ def add_arguments(parser):
                         "(default 0; a scenario's own seed wins)")
     parser.add_argument("--record", metavar="DIR", help="also write the published samples and received speed "
                         "commands to a new rosbag2 MCAP bag directory DIR")
+    parser.add_argument("--foxglove", nargs="?", const=DEFAULT_ADDRESS, metavar="HOST:PORT",
+                        help="also serve the topics over the Foxglove WebSocket protocol, for Foxglove to open "
+                             f"without a ROS bridge (default {DEFAULT_ADDRESS}; foxglove_bridge's is 8765); "
+                             "layout: shaft_ros/node/foxglove_layout.json")
+
+
+def parse_address(text):
+    """(host, port) of ``HOST:PORT``, ``HOST`` or ``:PORT`` (the other part from DEFAULT_ADDRESS); CliError."""
+    default_host, default_port = DEFAULT_ADDRESS.rsplit(":", 1)
+    host, _, port = text.rpartition(":") if ":" in text else (text, "", default_port)
+    try:
+        number = int(port)
+    except ValueError:
+        raise CliError(f"--foxglove {text!r}: the port must be a whole number (HOST:PORT)") from None
+    if not 0 <= number < 65536:
+        raise CliError(f"--foxglove {text!r}: the port must be from 0 (any free one) to 65535")
+    return host or default_host, number
 
 
 def parameter_overrides(args):
@@ -78,6 +99,7 @@ def run(args):
 
     from shaft_ros.node.sim_node import SimNode
 
+    address = parse_address(args.foxglove) if args.foxglove else None  # a bad one before anything starts
     tty = sys.stdout.isatty()
     if tty and sys.stderr.isatty():
         # The status line is rewritten in place on the terminal; each log line (rcutils, on stderr) clears it
@@ -96,10 +118,23 @@ def run(args):
 
     try:
         node = SimNode(parameter_overrides=parameter_overrides(args))
+        sinks: list[Any] = []  # what record_to writes to: a bag, the Foxglove view, or both
         if args.record:
             from shaft_ros.bag.writer import BagWriter
 
-            writer = BagWriter(args.record)
+            sinks.append(BagWriter(args.record))
+        if address is not None:
+            from shaft_ros.node.foxglove_view import FoxgloveView
+
+            host, port = address
+            view = FoxgloveView(host, port, node.config.sample_rate)
+            sinks.append(view)
+            # the port bound (the one given, or the free one port 0 took), which a client scripted against it reads
+            node.get_logger().info(f"serving the topics over the Foxglove WebSocket protocol on ws://{host}:{view.port}")
+        if sinks:
+            from shaft_ros.node.foxglove_view import Tee
+
+            writer = sinks[0] if len(sinks) == 1 else Tee(*sinks)
             node.record_to(writer)
         if tty:
             node.create_timer(STATUS_PERIOD, draw)

@@ -23,8 +23,6 @@ from shaft_ros.errors import AnalysisError, ParameterError
 from shaft_ros.interfaces import (
     TOPIC_CRANK,
     TOPIC_DIAGNOSTICS,
-    TOPIC_LONGITUDINAL,
-    TOPIC_TORSIONAL,
     absolute,
 )
 from shaft_ros.node.parameters import refuse_unknown_overrides
@@ -32,7 +30,7 @@ from shaft_ros.node.raw_subscription import create_draining_subscription
 from shaft_ros.physics.params import DEFAULT_PRESET, load_params
 from shaft_ros.units import NS_PER_S
 
-__all__ = ["AnalysisNode", "ORDER_AXIS_TOPIC", "replay_bag", "spectrum_topic"]
+__all__ = ["AnalysisNode", "ORDER_AXIS_TOPIC", "order_array", "replay_bag", "spectrum_topic"]
 
 SPECTRUM_PREFIX = "shaft/order_spectrum"
 ORDER_AXIS_TOPIC = SPECTRUM_PREFIX + "/orders"
@@ -62,6 +60,14 @@ LIMITS_DOC = ("per-order amplitude limits 'QUANTITY:ORDER:WARN:ERROR', e.g. 'lon
 
 def spectrum_topic(quantity, channel):
     return f"{SPECTRUM_PREFIX}/{quantity}/{channel}"
+
+
+def order_array(values, order_step):
+    """The Float64MultiArray of amplitudes (or orders) ``values`` on the grid of ``order_step``, as published."""
+    dim = MultiArrayDimension(label=f"order x {order_step:g}", size=len(values), stride=len(values))
+    msg = Float64MultiArray(data=[float(v) for v in values])
+    msg.layout.dim = [dim]
+    return msg
 
 
 class AnalysisNode(Node):
@@ -102,18 +108,19 @@ class AnalysisNode(Node):
         axis.publish(self._array(np.arange(int(round(self.max_order / self.order_step)) + 1) * self.order_step))
         self.levels = {}  # (quantity, channel) -> the level last published, for the log line of each change
         self._origin_ns = None  # the first stamp analysed: log lines give times of the data from it
-        watched = [absolute(t) for t in (TOPIC_TORSIONAL, TOPIC_LONGITUDINAL, TOPIC_CRANK)]
+        inputs = list(dict.fromkeys(self.monitor.topics.values()))  # stress comes from the torsional topic
+        watched = inputs
         if live:
             # Loaded before the first messages come: a stall then (seconds, if numba compiles) overflowed the queue.
             self.monitor.warm_up()
             # Best effort lost up to 20 % of a 4 s window beside the sim at 3 x real time on a loaded machine (the
             # transport drops them), reliable none. QUEUE_S of depth rides out stalls of the node (3 s at 3 x).
             qos = QoSProfile(depth=round(QUEUE_S * p["sample_rate_hz"]), reliability=RELIABILITY[p["reliability"]])
-            watched = [create_draining_subscription(self, JointState, topic, qos, self._receiver(absolute(topic)))
-                       .topic_name for topic in (TOPIC_TORSIONAL, TOPIC_LONGITUDINAL, TOPIC_CRANK)]
+            # relative names, so a namespace (-r __ns:=/ship1) moves the subscriptions with the simulator's topics
+            watched = [create_draining_subscription(self, JointState, topic.lstrip("/"), qos, self._receiver(topic))
+                       .topic_name for topic in inputs]
             self.create_timer(self.period_s, self.publish_update)
-        limits_text = ", ".join(f"{lim.quantity} order {lim.order:g} WARN {lim.warn:g} ERROR {lim.error:g}"
-                                for lim in limits) or "none (spectra only)"
+        limits_text = ", ".join(lim.words() for lim in limits) or "none (spectra only)"
         self.get_logger().info(
             f"analysing {', '.join(watched)} {'live' if live else 'from a recording'}: {p['window_s']:g} s "
             f"{p['window']} windows, {p['update_hz']:g} updates/s on {self._diagnostics.topic_name}; order limits: "
@@ -128,10 +135,7 @@ class AnalysisNode(Node):
         self.monitor.add(topic, data)
 
     def _array(self, values):
-        dim = MultiArrayDimension(label=f"order x {self.order_step:g}", size=len(values), stride=len(values))
-        msg = Float64MultiArray(data=values.tolist())
-        msg.layout.dim = [dim]
-        return msg
+        return order_array(values, self.order_step)
 
     def publish_update(self, now_ns=None):
         """Analyse the buffered window and publish every channel's spectrum and one DiagnosticArray; ``now_ns``

@@ -22,16 +22,17 @@ sum of the twists beta_i of the segments from the propeller (mass 1) to mass j.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 from scipy.signal import lfilter
 
 if TYPE_CHECKING:
+    from shaft_ros.physics.params import ShaftParams
     from shaft_ros.physics.stepper import Samples
 
-__all__ = ["FREE_END", "MeasuringGear", "Transducer", "mass_angles", "mass_axial"]
+__all__ = ["FREE_END", "Instruments", "MeasuringGear", "PulseFaults", "Transducer", "mass_angles", "mass_axial"]
 
 Array = npt.NDArray[np.float64]
 FREE_END = 6  # 0-based mass index of the crankshaft's free (fore) end: crank 6, the far end from the propeller
@@ -130,32 +131,49 @@ class MeasuringGear:
             x = np.clip(x - (value - level) / np.where(slope > 0, slope, np.inf), 0.0, 1.0)
         return m, np.floor((t0 + x * h) * self.counter_hz) / self.counter_hz
 
-    def tooth_values(self, t: Array, theta: Array, theta_dot: Array) -> tuple[Array, Array, Array]:
-        """(counted times [s], vibratory angle [rad], IAS [rad/s]) of the teeth passed in the samples (as
-        teeth_passed), from the first that ends a whole counted revolution on."""
-        _, times = self.teeth_passed(t, theta, theta_dot)
+    def pulse_values(self, times: Array) -> tuple[Array, Array, Array]:
+        """(counted times [s], vibratory angle [rad], IAS [rad/s]) of the pulses counted at ``times`` [s] (after
+        teeth_passed's, in order), from the first that ends a whole counted revolution on: the counter takes each
+        pulse for the next tooth, so a missing or extra pulse is read as one tooth pitch."""
         window = np.concatenate([self._times, times])
         n = self.teeth
         k = np.arange(max(len(self._times), n), len(window))
         self._times = window[-(n + 1):]
         if not len(k):
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        sums = np.concatenate([[0.0], np.cumsum(window)])
         mean_speed = 2.0 * math.pi / (window[k] - window[k - n])
-        mean_time = (sums[k + 1] - sums[k + 1 - n]) / n
-        vib = self.pitch * (n - 1) / 2 - mean_speed * (window[k] - mean_time)
+        # each revolution's own sum (not a running one), so a value does not depend on where a batch began
+        revolutions = np.lib.stride_tricks.sliding_window_view(window, n)[k + 1 - n]
+        vib = self.pitch * (n - 1) / 2 - mean_speed * np.mean(window[k, None] - revolutions, axis=1)
         return window[k], vib, self.pitch / (window[k] - window[k - 1])
 
-    def measure(self, t: Array, theta: Array, theta_dot: Array) -> tuple[Array, Array]:
-        """(vibratory angle [rad], IAS [rad/s]) on the sample grid t [s] of the wheel's theta, theta_dot: each
-        sample holds the values of the latest tooth counted at or before it (NaN until a revolution is counted)."""
-        times, vib, ias = self.tooth_values(t, theta, theta_dot)
+    def tooth_values(self, t: Array, theta: Array, theta_dot: Array) -> tuple[Array, Array, Array]:
+        """pulse_values of the teeth passed in the samples (as teeth_passed)."""
+        return self.pulse_values(self.teeth_passed(t, theta, theta_dot)[1])
+
+    def held(self, t: Array, times: Array, vib: Array, ias: Array) -> tuple[Array, Array]:
+        """(vibratory angle [rad], IAS [rad/s]) on the sample grid t [s] of pulse_values ``times, vib, ias``: each
+        sample holds the values of the latest pulse counted at or before it (NaN until a revolution is counted)."""
         latest = np.searchsorted(times, np.asarray(t, float), side="right") - 1
         held_vib = np.concatenate([[self._held[0]], vib])[latest + 1]
         held_ias = np.concatenate([[self._held[1]], ias])[latest + 1]
         if len(vib):
             self._held = (float(vib[-1]), float(ias[-1]))
         return held_vib, held_ias
+
+    def measure(self, t: Array, theta: Array, theta_dot: Array) -> tuple[Array, Array]:
+        """(vibratory angle [rad], IAS [rad/s]) on the sample grid t [s] of the wheel's theta, theta_dot (held)."""
+        return self.held(t, *self.tooth_values(t, theta, theta_dot))
+
+
+class PulseFaults(NamedTuple):
+    """The faults of a measuring gear's pulse train: ``spacing`` (teeth,) [rad] the wheel's tooth errors (None:
+    a perfect wheel); ``missing`` and ``extra`` (probability per pulse, random generator) or None. A missing pulse
+    is not counted; an extra one comes between a pulse and the one before it, at a uniformly drawn point."""
+
+    spacing: Array | None = None
+    missing: tuple[float, np.random.Generator] | None = None
+    extra: tuple[float, np.random.Generator] | None = None
 
 
 class Transducer:
@@ -189,3 +207,71 @@ class Transducer:
             self._state = -self._a[1] * x[:1]  # start settled on the first value
         y, self._state = lfilter(self._b, self._a, x, zi=self._state)
         return np.clip(np.round(y / self.step) * self.step, -self.full_scale, self.full_scale)
+
+
+HEALTHY_GEAR = PulseFaults()
+
+
+class Instruments:
+    """The instruments of one run at ``sample_rate`` [Hz], with their state, on ``params`` (ShaftParams: the gear_*,
+    torque_* and probe_* fields; the inertias for the absolute angles): :meth:`read` each batch of samples.
+
+    ``measuring_gear``: the vibratory angle [rad] and IAS [rad/s] of the wheel on mass ``gear_mass``, held on the
+    sample grid and kept only from the first counted revolution on; ``torque``: the strain-gauge telemetry's
+    reading of segment 1's elastic torque k_t beta_1 [N m] (k_t with its degradation factor: what the shaft
+    transmits); ``axial_probe``: the fore-end probe's reading of mass 7's axial displacement [m].
+    """
+
+    def __init__(self, params: ShaftParams, sample_rate: float) -> None:
+        self.sample_rate = float(sample_rate)
+        inertia = np.asarray(params.inertia, float)
+        self.weights = inertia / inertia.sum()
+        self.mass = params.gear_mass - 1
+        self.gear = MeasuringGear(params.gear_teeth, params.gear_counter_hz)
+        self.torque = Transducer(sample_rate, bandwidth_hz=params.torque_bandwidth,
+                                 full_scale=params.torque_full_scale, bits=params.torque_bits)
+        self.probe = Transducer(sample_rate, bandwidth_hz=params.probe_bandwidth, full_scale=params.probe_full_scale,
+                                bits=params.probe_bits)
+        self._angle = -math.inf  # the last sample's angle of the gear's mass [rad]
+        self._pulse = math.nan  # the counted time of the last pulse [s], for an extra pulse before the next
+
+    def read(self, samples: Samples, params: ShaftParams, faults: PulseFaults = HEALTHY_GEAR
+             ) -> tuple[dict[str, tuple[Array, ...]], dict[str, npt.NDArray[np.bool_] | None]]:
+        """({topic key: tuple of (n, 1) arrays in CHANNELS field order}, {topic key: (n,) keep mask, None for
+        all}) of the instruments' readings of ``samples`` with ``params`` in effect and the gear's pulse
+        ``faults``."""
+        theta, theta_dot = mass_angles(samples, self.weights)
+        angle, speed = theta[:, self.mass], theta_dot[:, self.mass]
+        if len(angle) and angle[0] < self._angle:  # ~/reset turned the shaft back to 0: the count starts again
+            self.gear = MeasuringGear(self.gear.teeth, self.gear.counter_hz)
+            self._pulse = math.nan
+        if len(angle):
+            self._angle = float(angle[-1])
+        if faults.spacing is not None or self.gear.spacing_error.any():
+            self.gear.spacing_error = np.zeros(self.gear.teeth) if faults.spacing is None else faults.spacing
+        _, times = self.gear.teeth_passed(samples.t, angle, speed)
+        vib, ias = self.gear.held(samples.t, *self.gear.pulse_values(self._faulted(times, faults)))
+        k_t = params.k_t_effective[0]
+        torque = self.torque.measure(k_t * samples.beta[:, 0])
+        axial = self.probe.measure(mass_axial(samples)[:, 6])
+        columns = {"measuring_gear": (vib[:, None], ias[:, None]), "torque": (torque[:, None],),
+                   "axial_probe": (axial[:, None],)}
+        counted = ~np.isnan(ias)
+        return columns, {"measuring_gear": None if counted.all() else counted, "torque": None, "axial_probe": None}
+
+    def _faulted(self, times: Array, faults: PulseFaults) -> Array:
+        """The pulse times [s] the counter sees of the teeth's ``times`` under the missing and extra pulses."""
+        if faults.missing is not None:
+            p, rng = faults.missing
+            times = times[rng.random(len(times)) >= p]
+        if faults.extra is not None and len(times):
+            p, rng = faults.extra
+            before = np.concatenate([[self._pulse], times[:-1]])
+            u = rng.random((len(times), 2))  # (chance, place) per pulse in turn: the same draws whatever the batches
+            extra = before + u[:, 1] * (times - before)
+            hits = (u[:, 0] < p) & ~np.isnan(before)
+            counted = np.floor(extra[hits] * self.gear.counter_hz) / self.gear.counter_hz
+            times = np.sort(np.concatenate([times, counted]))
+        if len(times):
+            self._pulse = float(times[-1])
+        return times

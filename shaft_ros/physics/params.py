@@ -276,6 +276,31 @@ class ShaftParams:
                                   default=0.0)
     axial_damper: float = _field("axial vibration damper to ground on mass 7, the crankshaft's fore end; 0 = none "
                                  "or failed", "N s/m", NOT_NEGATIVE, runtime=True, default=0.0)
+    # Instruments (physics/instruments.py): what a ship's monitor reads, fixed for a run. No value of the
+    # paper's; assumptions for either plant, each with what it rests on.
+    # 60 teeth: one IAS value per tooth resolves orders up to N / 2 = 30, above the 24 the class rules synthesise
+    # (gas_harmonics); at the free end, where monitors read "free end total" (Geislinger's manuals).
+    gear_teeth: int = _field("teeth of the measuring gear that gives the free-end angular speed", "-", Whole(lo=2),
+                             default=60)
+    gear_mass: int = _field("mass (1-7) that carries the measuring gear; 7 = crank 6, the crankshaft's free end",
+                            "-", Whole(lo=1, hi=N_MASSES), default=7)
+    # 10 MHz: a tooth interval at rated speed (60 teeth, 105 rpm: 9.5 ms) is counted to 1e-5 of itself.
+    gear_counter_hz: float = _field("clock of the counter that times the gear's pulses", "Hz", POSITIVE,
+                                    default=1.0e7)
+    # The strain-gauge telemetry on the shaft line (segment 1): 16 bits as the inductive link; +/- 4 MN m,
+    # 3.6x the ship's rated torque and 2.2x the paper plant's; 1 kHz, the telemetry's corner (assumption).
+    torque_bandwidth: float = _field("-3 dB corner of the shaft torque telemetry (first order)", "Hz", POSITIVE,
+                                     default=1000.0)
+    torque_full_scale: float = _field("range +/- of the shaft torque telemetry", "N m", POSITIVE, default=4.0e6)
+    torque_bits: int = _field("resolution of the shaft torque telemetry's converter", "-", Whole(lo=1), default=16)
+    # The proximity probe at the crankshaft's fore end: 10 kHz as an eddy-current probe's response; +/- 5 mm about
+    # its gap, set at rest (a 10 mm linear range as long-range axial-position probes have: assumption; the ship
+    # swings -3.0..+0.9 mm at rated speed, the paper plant's +/- 80 mm clips), read by a 16-bit converter.
+    probe_bandwidth: float = _field("-3 dB corner of the fore-end axial proximity probe (first order)", "Hz",
+                                    POSITIVE, default=10000.0)
+    probe_full_scale: float = _field("range +/- of the fore-end axial proximity probe about its gap", "m", POSITIVE,
+                                     default=5.0e-3)
+    probe_bits: int = _field("resolution of the axial probe's converter", "-", Whole(lo=1), default=16)
     # Speed profile and numerics
     ramp_rate: float = _field("largest rate of change of speed", "rev/min per s", Real(lo=0.001, hi=1000.0),
                               runtime=True, default=2.0)

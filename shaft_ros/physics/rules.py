@@ -80,17 +80,20 @@ class Real:
 
 @dataclass(frozen=True)
 class Whole:
-    """A whole number >= ``lo`` (a bool is no number here, nor is 4.0: counts are written as counts)."""
+    """A whole number >= ``lo`` and, if given, <= ``hi`` (a bool is no number here, nor is 4.0: counts are written
+    as counts)."""
 
     lo: int = 1
+    hi: int | None = None
 
     def problem(self, value: object) -> str | None:
-        if not isinstance(value, int) or isinstance(value, bool) or value < self.lo:
+        if (not isinstance(value, int) or isinstance(value, bool) or value < self.lo
+                or (self.hi is not None and value > self.hi)):
             return f"must be {self.words()}"
         return None
 
     def words(self) -> str:
-        return f"a whole number >= {self.lo}"
+        return f"a whole number >= {self.lo}" if self.hi is None else f"a whole number from {self.lo} to {self.hi}"
 
 
 @dataclass(frozen=True)

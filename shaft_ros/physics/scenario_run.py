@@ -133,10 +133,10 @@ class Runner:
             except DivergenceError as exc:
                 good = exc.samples
                 exc.samples = Samples.joined(pieces + [good])
-                exc.measured = joined(measured + [self.sensors.measure(good)])
+                exc.measured = joined(measured + [self.sensors.measure(good, self.stepper.params)])
                 raise
             pieces.append(samples)
-            measured.append(self.sensors.measure(samples))
+            measured.append(self.sensors.measure(samples, self.stepper.params))
             observed(self.observe(samples))
         if not pieces:
             empty = Samples(np.empty((0, K.N_COLS)))

@@ -20,7 +20,23 @@ stuck           value [channel unit] (optional)              value, or else the 
 dropout         rate [1/s] (optional), length [s]            messages of the topic missing from the stamp grid:
                                                              gaps of length (at least one sample) starting with
                                                              probability rate / sample_rate per sample; without
-                                                             rate, every message while the fault is active
+                                                             rate, every message while the fault is active (on
+                                                             ``torque``: the telemetry's dropout)
+==============  ===========================================  =================================================
+
+The measuring gear's pulse train has faults of its own, named on its topic alone (``measuring_gear``); they act on
+the pulses the counter times, before the IAS and the vibratory angle are computed from them (physics.instruments):
+
+==============  ===========================================  =================================================
+kind            values                                       the pulses
+==============  ===========================================  =================================================
+tooth_spacing   std [-, of a tooth pitch]                    every tooth off its nominal angle by a fixed
+                                                             pattern drawn N(0, std), clipped to 0.4 pitch
+butt_joint      error [-, of a tooth pitch]                  tooth 0 off by error (a zebra tape's joint: a
+                                                             false once-per-revolution spike)
+missing_pulses  probability [-]                              each pulse lost with that probability
+extra_pulses    probability [-]                              an extra pulse before a pulse with that
+                                                             probability, at a uniform point of the interval
 ==============  ===========================================  =================================================
 
 The faults of a channel apply in that order (the chain from transducer to converter), each as often as it is
@@ -45,25 +61,21 @@ import numpy.typing as npt
 import yaml
 
 from shaft_ros.errors import ParameterError
-from shaft_ros.interfaces import CRANK_JOINT_NAME, SEGMENT_NAMES
+from shaft_ros.interfaces import CHANNELS
+from shaft_ros.physics.instruments import Instruments, PulseFaults
 from shaft_ros.physics.params import _Loader
 
 if TYPE_CHECKING:  # the bag writers report Samples without the stepping kernel
+    from shaft_ros.physics.params import ShaftParams
     from shaft_ros.physics.stepper import Samples
 
-__all__ = ["CHANNELS", "KINDS", "Measured", "SensorChain", "SensorFault", "TWO_PI", "joined", "parse_sensor_fault",
-    "parse_sensor_fault_text", "true_columns"]
+__all__ = ["CHANNELS", "GEAR_KINDS", "KINDS", "Measured", "SensorChain", "SensorFault", "TWO_PI", "joined",
+    "parse_sensor_fault", "parse_sensor_fault_text", "true_columns"]
 
 TWO_PI = 2.0 * math.pi
 SENSOR_FAULT_FORM = "{kind: noise, channel: torsional/position, std: 1e-5}"  # an example, for messages
 
-# topic key -> (field name, unit) in message order, and the joints of the topic (() for a Float64 topic)
-CHANNELS: dict[str, tuple[tuple[tuple[str, str], ...], tuple[str, ...]]] = {
-    "torsional": ((("position", "rad"), ("velocity", "rad/s"), ("effort", "N m")), SEGMENT_NAMES),
-    "longitudinal": ((("position", "m"), ("velocity", "m/s"), ("effort", "N")), SEGMENT_NAMES),
-    "crank": ((("position", "rad"), ("velocity", "rad/s")), (CRANK_JOINT_NAME,)),
-    "rpm": ((("data", "rev/min"),), ()),
-}
+GEAR = "measuring_gear"
 # kind -> {value key: (required, rule, test)}; the order of KINDS is the order of the chain
 _POSITIVE = ("a finite number > 0", lambda v: math.isfinite(v) and v > 0)
 _FINITE = ("a finite number", math.isfinite)
@@ -76,9 +88,14 @@ KIND_VALUES: dict[str, dict[str, tuple[bool, str, Callable[[float], bool]]]] = {
     "quantization": {"step": (True, *_POSITIVE)},
     "stuck": {"value": (False, *_FINITE)},
     "dropout": {"rate": (False, *_POSITIVE), "length": (False, *_POSITIVE)},
+    "tooth_spacing": {"std": (True, "a number above 0 and below 0.5", lambda v: 0 < v < 0.5)},
+    "butt_joint": {"error": (True, "a number above -0.5 and below 0.5, not 0", lambda v: -0.5 < v < 0.5 and v != 0)},
+    "missing_pulses": {"probability": (True, "a number above 0 and below 1", lambda v: 0 < v < 1)},
+    "extra_pulses": {"probability": (True, "a number above 0 and below 1", lambda v: 0 < v < 1)},
 }
 KINDS = tuple(KIND_VALUES)
-_CHAIN = KINDS[:-1]  # the kinds that change values; dropout removes messages
+GEAR_KINDS = ("tooth_spacing", "butt_joint", "missing_pulses", "extra_pulses")  # on the gear's pulses
+_CHAIN = tuple(k for k in KINDS if k not in ("dropout",) + GEAR_KINDS)  # the kinds that change values
 _NO_GAP = np.iinfo(np.int64).min  # the start of "the latest gap" before any
 
 
@@ -127,6 +144,11 @@ def _parse_channel(text: object, kind: str) -> tuple[str, str | None, str | None
     if topic not in CHANNELS:
         raise ParameterError(f"channel {text!r}: unknown topic {topic!r} (one of {', '.join(CHANNELS)})")
     fields, joints = CHANNELS[topic]
+    if kind in GEAR_KINDS:
+        if text != GEAR:
+            raise ParameterError(f"channel {text!r}: a {kind} fault is the measuring gear's, name its topic alone "
+                                 f"({GEAR})")
+        return topic, None, None
     if kind == "dropout":
         if len(parts) > 1:
             raise ParameterError(f"channel {text!r}: a dropout takes whole messages, name the topic alone "
@@ -247,13 +269,14 @@ class _Active:
         self.gap_end = -1  # stepper sample index of the first sample after the current dropout gap
 
 
-# (chain, touched, dropouts): see _plan
-_Plan = tuple[list[tuple[_Active, str, int, int | None]], list[tuple[str, int]], list[_Active]]
+# (chain, touched, dropouts, gear): see _plan
+_Plan = tuple[list[tuple[_Active, str, int, int | None]], list[tuple[str, int]], list[_Active], list[_Active]]
 
 
 def _plan(actives: Collection[_Active]) -> _Plan:
-    """(chain, touched, dropouts) of the active faults: the value faults in chain order as (active, topic key,
-    field index, joint index or None), the (topic key, field index) columns they change, and the dropouts."""
+    """(chain, touched, dropouts, gear) of the active faults: the value faults in chain order as (active, topic
+    key, field index, joint index or None), the (topic key, field index) columns they change, the dropouts and the
+    measuring gear's pulse faults."""
     chain: list[tuple[_Active, str, int, int | None]] = []
     for kind in _CHAIN:
         for active in actives:
@@ -264,7 +287,8 @@ def _plan(actives: Collection[_Active]) -> _Plan:
                 index = [f for f, _ in fields].index(fault.field)
                 chain.append((active, fault.topic, index, None if fault.joint is None else joints.index(fault.joint)))
     touched = list(dict.fromkeys((topic, index) for _, topic, index, _ in chain))
-    return chain, touched, [a for a in actives if a.fault.kind == "dropout"]
+    return (chain, touched, [a for a in actives if a.fault.kind == "dropout"],
+            [a for a in actives if a.fault.kind in GEAR_KINDS])
 
 
 class SensorChain:
@@ -282,6 +306,7 @@ class SensorChain:
         self._activations = 0
         self._plan: _Plan | None = None  # what measure does, worked out once per change of the faults (see _plan)
         self._faults: tuple[SensorFault, ...] | None = None
+        self._instruments: Instruments | None = None  # made at the first measure with params
 
     @property
     def faults(self) -> tuple[SensorFault, ...]:
@@ -320,14 +345,21 @@ class SensorChain:
             if active is None or active.fault != fault:
                 self.set(fault, sample)
 
-    def measure(self, samples: Samples) -> Measured:
-        """The Measured of ``samples`` (Samples, the stepper's latest run; their times t [s] on its grid)."""
+    def measure(self, samples: Samples, params: ShaftParams | None = None) -> Measured:
+        """The Measured of ``samples`` (Samples, the stepper's latest run; their times t [s] on its grid): the
+        model's channels, and with ``params`` (the ShaftParams in effect) the instruments' (physics.instruments),
+        whose state carries over the calls of one chain."""
         measured = true_columns(samples)
-        if not self._active:
-            return measured
         if self._plan is None:
             self._plan = _plan(self._active.values())
-        chain, touched, dropouts = self._plan
+        chain, touched, dropouts, gear = self._plan
+        if params is not None:
+            if self._instruments is None:
+                self._instruments = Instruments(params, self.sample_rate)
+            readings, counted = self._instruments.read(samples, params, self._pulse_faults(gear, params.gear_teeth))
+            measured = Measured({**measured.columns, **readings}, {**measured.keep, **counted})
+        if not chain and not dropouts:
+            return measured
         columns = {key: list(cols) for key, cols in measured.columns.items()}
         for topic, index in touched:
             columns[topic][index] = np.array(columns[topic][index], dtype=float)
@@ -346,6 +378,32 @@ class SensorChain:
             kept = keep[topic]
             keep[topic] = mask if kept is None else kept & mask
         return Measured({key: tuple(cols) for key, cols in columns.items()}, keep)
+
+    @staticmethod
+    def _pulse_faults(gear: list[_Active], teeth: int) -> PulseFaults:
+        """The PulseFaults of the gear's active faults on a wheel of ``teeth``."""
+        if not gear:
+            return PulseFaults()
+        spacing = np.zeros(teeth)
+        spaced = False
+        missing, extra = None, None
+        pitch = TWO_PI / teeth
+        for active in gear:
+            v = active.fault.values
+            if active.fault.kind == "tooth_spacing":
+                if active.held is None:  # the wheel's pattern, drawn once
+                    active.held = np.clip(v["std"] * active.rng.standard_normal(teeth), -0.4, 0.4) * pitch
+                spacing += active.held
+                spaced = True
+            elif active.fault.kind == "butt_joint":
+                spacing[0] += v["error"] * pitch
+                spaced = True
+            elif active.fault.kind == "missing_pulses":
+                missing = (v["probability"], active.rng)
+            else:
+                extra = (v["probability"], active.rng)
+        # a tape's joint on a tooth of a spaced wheel stays below half a pitch, as a tooth must
+        return PulseFaults(np.clip(spacing, -0.45 * pitch, 0.45 * pitch) if spaced else None, missing, extra)
 
     def _apply(self, active: _Active, x: npt.NDArray[np.float64], t: npt.NDArray[np.float64], n: int) -> None:
         """Apply one fault to ``x`` in place: (n,) or (n, joints) values of a channel at times ``t`` [s]."""

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from shaft_ros.interfaces import CRANK_JOINT_NAME, SEGMENT_NAMES
+from shaft_ros.interfaces import CHANNELS
 from shaft_ros.units import NS_PER_S
 
 if TYPE_CHECKING:  # annotations only: encoding loads nothing of the physics
@@ -30,6 +30,7 @@ __all__ = ["Layout", "SampleEncoder"]
 
 # Plain CDR (XCDR1), little endian, no options: what ROS 2's RMWs send on a little-endian host.
 _ENCAPSULATION = b"\x00\x01\x00\x00"
+JOINT_STATE_ARRAYS = ("position", "velocity", "effort")
 
 
 class _CdrWriter:
@@ -109,19 +110,17 @@ class Layout:
         return [data[i:i + size] for i in range(0, n * size, size)]
 
 
-def _joint_state_layout(names: Sequence[str], n_fields: int) -> Layout:
-    """sensor_msgs/JointState with an empty frame_id, the joints ``names``, the first ``n_fields`` of
-    position, velocity, effort holding one value per joint and the others empty."""
+def _joint_state_layout(names: Sequence[str], filled: Sequence[str]) -> Layout:
+    """sensor_msgs/JointState with an empty frame_id, the joints ``names``, and of position, velocity, effort the
+    arrays ``filled`` holding one value per joint (in that order), the others empty."""
     cdr = _CdrWriter()
     stamp = cdr.time()
     cdr.string("")  # header.frame_id
     cdr.uint32(len(names))
     for name in names:
         cdr.string(name)
-    fields = [(cdr.float64_sequence(len(names)), len(names)) for _ in range(n_fields)]
-    for _ in range(3 - n_fields):
-        cdr.float64_sequence(0)
-    return Layout(cdr.data, stamp, fields)
+    fields = [(cdr.float64_sequence(len(names) if a in filled else 0), len(names)) for a in JOINT_STATE_ARRAYS]
+    return Layout(cdr.data, stamp, [f for f, a in zip(fields, JOINT_STATE_ARRAYS) if a in filled])
 
 
 def _float64_layout() -> Layout:
@@ -149,11 +148,9 @@ class SampleEncoder:
     """
 
     def __init__(self) -> None:
-        # one byte layout serves both segment topics
-        self.layouts = {"torsional": _joint_state_layout(SEGMENT_NAMES, 3),
-                        "longitudinal": _joint_state_layout(SEGMENT_NAMES, 3),
-                        "crank": _joint_state_layout((CRANK_JOINT_NAME,), 2),
-                        "rpm": _float64_layout()}
+        # a JointState topic fills the arrays its CHANNELS fields name, for its joints
+        self.layouts = {key: _joint_state_layout(joints, [f for f, _ in fields]) if joints else _float64_layout()
+                        for key, (fields, joints) in CHANNELS.items()}
         self.clock = _clock_layout()
 
     def encode(self, stamp_ns: npt.NDArray[np.int64],

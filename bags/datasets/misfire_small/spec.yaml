@@ -1,13 +1,13 @@
 # misfire_small: which cylinder misfires, and at which speed, on the ship preset (the dataset shipped in
 # bags/datasets/misfire_small/). 3 speeds (rated 105 rpm, 80 % and 60 % of it) x 7 states (healthy, each
-# cylinder misfiring: compression only, from 10 s on) = 21 runs of 20 s. 50 Hz keeps engine orders up to 14
-# (25 Hz at 105 rpm) and the dataset under 10 MB; the ship settles in 4.7 s, so 5-10 s is a healthy stretch
-# of every run. The 60 % speed is held out of training, an operating condition a detector must generalise to;
-# a fifth of the rest is validation. Features: the amplitudes of orders 0.5-6 in every channel over windows of
+# cylinder misfiring: compression only, from 10 s on) = 21 runs of 20 s. 40 Hz keeps engine orders up to 11
+# (20 Hz at 105 rpm) and the dataset, seven topics since the instruments', under 10 MB (50 Hz made 12 MB); the
+# ship settles in 4.7 s, so 5-10 s is a healthy stretch of every run. The 60 % speed is held out of training,
+# an operating condition a detector must generalise to; a fifth of the rest is validation. Features: the amplitudes of orders 0.5-6 in every channel over windows of
 # 4 s (4 whole revolutions at 63 rpm: a 0.25-order resolution), for a detector that does not read bags.
 name: misfire_small
 preset: ship
-sample_rate: 50
+sample_rate: 40
 seed: 2026
 scenario:
   duration: 20

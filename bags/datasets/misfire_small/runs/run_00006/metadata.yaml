@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 20000000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 4021
+  message_count: 5598
   topics_with_message_count:
   - topic_metadata:
       name: /shaft/torsional
@@ -13,7 +13,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 250
+        depth: 200
         reliability: reliable
         durability: volatile
         deadline:
@@ -28,14 +28,14 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1000
+    message_count: 800
   - topic_metadata:
       name: /shaft/longitudinal
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 250
+        depth: 200
         reliability: reliable
         durability: volatile
         deadline:
@@ -50,14 +50,14 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1000
+    message_count: 800
   - topic_metadata:
       name: /shaft/crank
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 250
+        depth: 200
         reliability: reliable
         durability: volatile
         deadline:
@@ -72,14 +72,14 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1000
+    message_count: 800
   - topic_metadata:
       name: /shaft/rpm
       type: std_msgs/msg/Float64
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 250
+        depth: 200
         reliability: reliable
         durability: volatile
         deadline:
@@ -94,7 +94,73 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 1000
+    message_count: 800
+  - topic_metadata:
+      name: /shaft/measuring_gear
+      type: sensor_msgs/msg/JointState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 200
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: system_default
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+    message_count: 777
+  - topic_metadata:
+      name: /shaft/torque
+      type: sensor_msgs/msg/JointState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 200
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: system_default
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+    message_count: 800
+  - topic_metadata:
+      name: /shaft/axial_probe
+      type: sensor_msgs/msg/JointState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 200
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: system_default
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+    message_count: 800
   - topic_metadata:
       name: /shaft/faults
       type: diagnostic_msgs/msg/DiagnosticArray
@@ -127,6 +193,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 20000000000
-    message_count: 4021
+    message_count: 5598
   custom_data: null
   ros_distro: jazzy
