@@ -10,6 +10,7 @@ the run slower, not its verdicts different (it passes beside two busy loops, ../
 A bag of the scenario through the same node (what ``analyze --bag`` runs) gives the same verdicts in seconds.
 """
 
+import math
 import subprocess
 
 import numpy as np
@@ -23,6 +24,7 @@ from rclpy.parameter import Parameter
 from ros_helpers import spin_until
 
 from shaft_ros import interfaces as I
+from shaft_ros.analysis.misfire import CylinderPhases
 from shaft_ros.analysis.monitor import OrderMonitor, parse_limit
 from shaft_ros.bag.reader import BagReader
 from shaft_ros.benchmarks.process import interrupt
@@ -194,17 +196,19 @@ def test_limits_by_name_or_file_and_a_bad_one_in_one_line(tmp_path):
 
 
 def _ias_levels(rpm, cylinder=None, seconds=12.0):
-    """(levels, order-1 amplitudes [rad/s]) of every full window of the misfire_ias monitor over a ship run at
-    ``rpm`` from rest, healthy or with ``cylinder`` (1-6) cut out, reading the measuring gear's topic alone (and
-    the crank for the orders)."""
+    """(levels, order-1 amplitudes [rad/s], cylinders named) of every full window of the misfire_ias monitor over
+    a ship run at ``rpm`` from rest, healthy or with ``cylinder`` (1-6) cut out, reading the measuring gear's topic
+    alone (and the crank for the orders)."""
     params = load_params("ship")
     if cylinder is not None:
         params = params.replace(cylinder_gas_scale=[0.0 if i == cylinder - 1 else 1.0 for i in range(6)])
     runner = Runner(Stepper(params, 1000.0, rpm))
     settings = misfire_limits("misfire_ias")
-    monitor = OrderMonitor(settings["window_s"], 1000.0, limits=[parse_limit(t) for t in settings["order_limits"]])
+    phases = CylinderPhases(math.radians(settings["misfire_phase_deg"]), params.firing_phase)
+    monitor = OrderMonitor(settings["window_s"], 1000.0, limits=[parse_limit(t) for t in settings["order_limits"]],
+                           cylinders=phases)
     encoder = SampleEncoder()
-    levels, amplitudes = [], []
+    levels, amplitudes, named = [], [], []
     for k in range(500, round(seconds * 1000) + 1, 500):  # an update every 0.5 s, as the limit set says
         chunk = runner.advance(k)
         encoded = encoder.encode(np.round(chunk.samples.t * NS_PER_S).astype(np.int64), chunk.measured)
@@ -216,15 +220,17 @@ def _ias_levels(rpm, cylinder=None, seconds=12.0):
             (result,) = results
             levels.append(result.level)
             amplitudes.append(result.orders[1.0].amplitude)
-    return levels, amplitudes
+            named.append(result.cylinder)
+    return levels, amplitudes, named
 
 
 @pytest.mark.parametrize("rpm", [105.0, 84.0, 63.0])
-def test_misfire_ias_finds_every_single_misfire_from_the_free_end_alone(rpm):
+def test_misfire_ias_finds_and_names_every_single_misfire_from_the_free_end_alone(rpm):
     """misfire_ias.yaml's rule at rated, 80 % and 60 % speed: healthy OK in every window, each cylinder cut out
-    WARN in every window (cylinders 1 and 4, the weakest and the strongest at every speed, and one between)."""
-    healthy, _ = _ias_levels(rpm)
-    assert healthy and set(healthy) == {OK}
-    for cylinder in (1, 3, 4):
-        levels, amplitudes = _ias_levels(rpm, cylinder)
+    WARN in every window, named by the phase of order 1."""
+    healthy, _, named = _ias_levels(rpm)
+    assert healthy and set(healthy) == {OK} and set(named) == {None}
+    for cylinder in range(1, 7):
+        levels, amplitudes, named = _ias_levels(rpm, cylinder)
         assert levels and set(levels) == {WARN}, (cylinder, amplitudes)
+        assert set(named) == {cylinder}, named

@@ -10,7 +10,7 @@ import pytest
 from shaft_ros.errors import ParameterError
 from shaft_ros.physics import kernel as K
 from shaft_ros.physics.batch import simulate
-from shaft_ros.physics.instruments import FREE_END, MeasuringGear, Transducer, mass_angles, mass_axial
+from shaft_ros.physics.instruments import FREE_END, MeasuringGear, PulseCheck, Transducer, mass_angles, mass_axial
 from shaft_ros.physics.model import Model
 from shaft_ros.physics.params import load_params
 from shaft_ros.physics.scenario_run import Runner
@@ -160,6 +160,9 @@ def test_gain_offset_bandwidth_and_range_of_the_telemetry():
 
 # -- the instruments in a run: what the data topics report (physics.sensors.SensorChain, the node's path) ------
 
+RAW = SHIP.replace(gear_pulse_check=False)  # the gear's pulses as they come, unchecked
+
+
 def _measured(faults=(), rpm=105.0, seconds=9.0, rate=1000.0, params=SHIP):
     """(Samples, Measured) of a run with the sensor ``faults`` (mappings) set from its start."""
     runner = Runner(Stepper(params, rate, rpm), seed=3)
@@ -178,14 +181,20 @@ def test_the_topics_report_the_gear_torque_and_probe_of_the_physics(healthy):
     samples, measured = healthy
     weights = Model(SHIP).coefficients[K.C_WEIGHT0:K.C_WEIGHT0 + 7]
     theta, theta_dot = mass_angles(samples, weights)
-    # the gear: nothing until one revolution is counted (60 / 105 s), then every sample
+    # the gear: nothing until one revolution is counted (60 / 105 s) and its check has the next pulse, then every
+    # sample
     kept = measured.keep["measuring_gear"]
-    assert not kept[:570].any() and kept[580:].all()
+    assert not kept[:570].any() and kept[600:].all()
     vib, ias = (c[:, 0] for c in measured.columns["measuring_gear"])
     settled = samples.t > SETTLED
-    # the topic is the gear's reading of the free end's motion (the instrument against the physics: above)
+    # the topic is the gear's reading of the free end's motion (the instrument against the physics: above),
+    # through the counter's check, which passes a healthy train whole and one tooth late
     gear = MeasuringGear(SHIP.gear_teeth, SHIP.gear_counter_hz)
-    held_vib, held_ias = gear.measure(samples.t, theta[:, FREE_END], theta_dot[:, FREE_END])
+    _, times = gear.teeth_passed(samples.t, theta[:, FREE_END], theta_dot[:, FREE_END])
+    accepted, released = PulseCheck(SHIP.gear_teeth)(times)
+    assert np.array_equal(accepted, times[:-1]) and np.array_equal(released, times[1:])
+    _, tooth_vib, tooth_ias = gear.pulse_values(accepted)
+    held_vib, held_ias = gear.held(samples.t, released[len(released) - len(tooth_ias):], tooth_vib, tooth_ias)
     assert np.array_equal(ias, held_ias, equal_nan=True) and np.array_equal(vib, held_vib, equal_nan=True)
     # a held per-tooth mean passes order k at about sinc^2(pi k / N) (the mean over an interval, the hold over
     # the next): the firing order 6 of a 60-tooth gear at 0.968, over whole revolutions of the settled run
@@ -220,25 +229,39 @@ def _gear_ias(measured):
     return measured.columns["measuring_gear"][1][:, 0]
 
 
-def test_missing_and_extra_pulses_read_as_one_tooth(healthy):
-    samples, clean = healthy
+def test_unchecked_missing_and_extra_pulses_read_as_one_tooth():
+    samples, clean = _measured(params=RAW)
     settled = samples.t > SETTLED
     p = 0.05
-    _, missing = _measured([{"kind": "missing_pulses", "channel": "measuring_gear", "probability": p}])
+    _, missing = _measured([{"kind": "missing_pulses", "channel": "measuring_gear", "probability": p}], params=RAW)
     ratio = _gear_ias(missing)[settled] / _gear_ias(clean)[settled]
     # a lost pulse doubles one interval: the IAS halves for that interval (held over its samples)
     halved = np.diff((np.abs(ratio - 0.5) < 0.05).astype(int)) == 1
     pulses = 60 * 105 / 60 * (samples.t[settled][-1] - SETTLED)
     assert halved.sum() == pytest.approx(p * pulses, rel=0.4)  # 21 expected: a count's spread is 4.6
-    _, extra = _measured([{"kind": "extra_pulses", "channel": "measuring_gear", "probability": p}])
+    _, extra = _measured([{"kind": "extra_pulses", "channel": "measuring_gear", "probability": p}], params=RAW)
     high = np.diff((_gear_ias(extra)[settled] / _gear_ias(clean)[settled] > 1.5).astype(int)) == 1
     assert high.sum() == pytest.approx(p * pulses, rel=0.4)
 
 
-def test_a_butt_joint_is_a_spike_once_a_revolution(healthy):
+def test_the_counters_check_drops_extra_pulses_and_puts_back_lost_ones(healthy):
     samples, clean = healthy
     settled = samples.t > SETTLED
-    _, joint = _measured([{"kind": "butt_joint", "channel": "measuring_gear", "error": 0.2}])
+    # every extra one found: the same values, some a part of a tooth sooner (a tooth is judged when the next
+    # pulse comes, which an extra pulse may be)
+    _, extra = _measured([{"kind": "extra_pulses", "channel": "measuring_gear", "probability": 0.05}])
+    ratio = _gear_ias(extra)[settled] / _gear_ias(clean)[settled]
+    assert 0.95 < np.mean(ratio == 1.0) < 1.0 and np.max(np.abs(ratio - 1)) < 0.02  # a neighbouring tooth's IAS
+    _, missing = _measured([{"kind": "missing_pulses", "channel": "measuring_gear", "probability": 0.05}])
+    ratio = _gear_ias(missing)[settled] / _gear_ias(clean)[settled]
+    # a lost pulse is put back half way: the two intervals read their mean, off by the speed's change in a tooth
+    assert 0.75 < np.mean(ratio == 1.0) < 1.0 and np.max(np.abs(ratio - 1)) < 0.02  # two intervals a lost one joined
+
+
+def test_a_butt_joint_is_a_spike_once_a_revolution():
+    samples, clean = _measured(params=RAW)
+    settled = samples.t > SETTLED
+    _, joint = _measured([{"kind": "butt_joint", "channel": "measuring_gear", "error": 0.2}], params=RAW)
     ratio = _gear_ias(joint)[settled] / _gear_ias(clean)[settled]
     low = np.flatnonzero(np.diff((ratio < 1 / 1.1).astype(int)) == 1)  # the interval before tooth 0: 1.2 pitch
     assert len(low) == pytest.approx(105 / 60 * (samples.t[-1] - SETTLED), abs=1)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from shaft_ros.analysis.misfire import CylinderPhases, order_phase
 from shaft_ros.analysis.peaks import Peak, amplitude_at
 from shaft_ros.analysis.run_arrays import Gaps, RunData, gaps_problem, run_from_columns, sample_grid, stamp_seconds
 from shaft_ros.analysis.run_spectrum import channel_spectra
@@ -98,7 +99,8 @@ class ChannelResult:
     """The spectrum of one channel and what its limits say: ``level`` one of OK, WARN, ERROR, STALE (0 .. 3);
     ``orders`` maps each limited order to the measured :class:`~shaft_ros.analysis.peaks.Peak`; ``gaps`` and
     ``crank_gaps`` the messages missing in the window (:class:`~shaft_ros.analysis.run_arrays.Gaps`), None where
-    nothing was analysed."""
+    nothing was analysed; ``cylinder`` (1-6) the misfiring cylinder an alarm of the IAS's order 1 names (the
+    monitor's ``cylinders``), else None."""
 
     quantity: str
     channel: str
@@ -108,6 +110,7 @@ class ChannelResult:
     orders: dict[float, Peak]
     gaps: Gaps | None = None
     crank_gaps: Gaps | None = None
+    cylinder: int | None = None
 
 
 class _Ring:
@@ -156,11 +159,13 @@ class OrderMonitor:
     The window is the last ``window_s`` of stamps of each topic; messages missing from its stamp grid are
     filled in and counted (run_arrays.run_from_columns). ``stress`` ({segment name: nominal shear stress per unit
     torque [Pa / N m]}, e.g. of analysis.class_rules for the segments with a limit) adds the quantity "stress":
-    those segments' torque (the torsional effort) as stress [Pa].
+    those segments' torque (the torsional effort) as stress [Pa]. ``cylinders`` (analysis.misfire.CylinderPhases)
+    names the misfiring cylinder of an alarm of the IAS's order 1 from its phase.
     """
 
     def __init__(self, window_s: float, sample_rate_hz: float = 1000.0, window_name: str = "hann",
-                 limits: Iterable[OrderLimit] = (), stress: Mapping[str, float] | None = None) -> None:
+                 limits: Iterable[OrderLimit] = (), stress: Mapping[str, float] | None = None,
+                 cylinders: CylinderPhases | None = None) -> None:
         # Twice the window: room for one topic delivered ahead of the crank, for gaps, and for a faster topic.
         capacity = 2 * int(round(window_s * sample_rate_hz))
         self.window_s = window_s
@@ -168,6 +173,8 @@ class OrderMonitor:
         self.window_name = window_name
         self.limits = tuple(limits)
         self.stress = dict(stress or {})
+        self.cylinders = cylinders
+        self._naming: dict[str, tuple[int, tuple[int, str] | None]] = {}  # IAS channel -> (alarm since [ns], name)
         if any(lim.quantity == STRESS for lim in self.limits) and not self.stress:
             raise AnalysisError("a stress order limit needs the stress of the segments (no segment has a limit)")
         self.quantities = {**QUANTITY_TOPICS, **({STRESS: QUANTITY_TOPICS["torsional"]} if self.stress else {}),
@@ -314,6 +321,27 @@ class OrderMonitor:
                 results.extend(self._judge(quantity, name, s, run) for name, s in spectra.items())
         return results
 
+    def _name_cylinder(self, channel: str, run: RunData, alarm: bool) -> tuple[int | None, str]:
+        """(cylinder or None, the note for the message) of an IAS channel whose order 1 is in ``alarm`` or not.
+
+        A window that holds the misfire's onset (or the transient after it) puts order 1 off the phase of any
+        cylinder's misfire, so the cylinder is named once the alarm has held for a whole window, and the name is
+        kept until the alarm ends (the window then holds the recovery)."""
+        if not alarm:
+            self._naming.pop(channel, None)
+            return None, ""
+        now = self._analysed_ns["ias"]
+        since, named = self._naming.setdefault(channel, (now, None))
+        if named is None:
+            if now - since < round(self.window_s * NS_PER_S):
+                return None, f"; cylinder named once the alarm has held {self.window_s:g} s"
+            phase = order_phase(run, channel)
+            cylinder, off = self.cylinders.name(phase) if self.cylinders is not None else (0, 0.0)
+            named = (cylinder, f"; cylinder {cylinder} misfiring (order 1 at {math.degrees(phase):.0f} deg when "
+                               f"named, {math.degrees(off):.0f} deg off its misfire's)")
+            self._naming[channel] = (since, named)
+        return named
+
     def _judge(self, quantity: str, name: str, spectrum: Spectrum, run: RunData,
                filling: str | None = None) -> ChannelResult:
         """The verdict on one channel's ``spectrum`` of ``run``; ``filling``: the note of a window not yet full,
@@ -329,6 +357,7 @@ class OrderMonitor:
                 bound = error if here == ERROR else warn
                 level, worst = here, (f"order {limit.order:g}: {peak.amplitude:.4g} {spectrum.unit} "
                                       f">= {LEVELS[here]} limit {bound:.4g}")
+        cylinder = None
         if filling is not None:
             level, worst = OK, filling
         elif spectrum.note is not None:
@@ -339,8 +368,11 @@ class OrderMonitor:
             for topic, gaps in ((run.topic, run.gaps), (self.topics["crank"], run.crank_gaps)):
                 if gaps.fraction > MISSING_WARN and level == OK:
                     level, worst = WARN, f"{gaps.describe(topic)}, filled in"
+        if self.cylinders is not None and quantity == "ias":
+            cylinder, note = self._name_cylinder(name, run, level in (WARN, ERROR) and worst.startswith("order 1:"))
+            worst += note
         return ChannelResult(quantity=quantity, channel=name, spectrum=spectrum, level=level, message=worst,
-                             orders=measured, gaps=run.gaps, crank_gaps=run.crank_gaps)
+                             orders=measured, gaps=run.gaps, crank_gaps=run.crank_gaps, cylinder=cylinder)
 
 
 def on_order_grid(spectrum: Spectrum, order_step: float, max_order: float) -> npt.NDArray[np.float64]:

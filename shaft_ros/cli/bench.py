@@ -15,6 +15,8 @@ SUITES = {
     "operating_range": "the ship preset at every speed 20-130 rpm and on a run-up, healthy and each cylinder "
                        "misfiring: divergence and the largest shaft-line twist",
     "dataset": "shaft-ros dataset: 500 runs x 60 s at 200 Hz on 1 and 2 local workers and on Dask with 2",
+    "misfire_ias": "the misfire_ias limit set (free-end IAS) scored over each cylinder's misfire at 105, 84 and "
+                   "63 rpm and over the measuring gear's sensor faults",
 }
 
 

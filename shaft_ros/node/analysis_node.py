@@ -6,6 +6,7 @@ in batches costs a fraction of rclpy's per-message deserialization. Over a bag, 
 to the same :class:`~shaft_ros.analysis.monitor.OrderMonitor` and publishes the same topics.
 """
 
+import math
 import threading
 import time
 
@@ -18,6 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from shaft_ros.analysis.class_rules import segment_geometries, shear_stress
+from shaft_ros.analysis.misfire import CylinderPhases
 from shaft_ros.analysis.monitor import ERROR, LEVELS, OK, OrderMonitor, on_order_grid, parse_limit
 from shaft_ros.errors import AnalysisError, ParameterError
 from shaft_ros.interfaces import (
@@ -49,6 +51,9 @@ PARAMETERS = {
     "preset": (DEFAULT_PRESET, "with stress: the parameter set whose shaft sections (shaft_*) give the stress, unless "
                           "the analysed bag records its own"),
     "param_file": ("", "with stress: a YAML parameter file over the preset; empty = none"),
+    "misfire_phase_deg": (math.nan, "phase [deg] of order 1 of the free-end IAS with cylinder 1 misfiring (a "
+                                    "calibration: misfire_ias.yaml): an alarm of the IAS's order 1 then names the "
+                                    "misfiring cylinder by the firing phases of the parameter set; NaN = none named"),
     "reliability": ("reliable", "QoS of the subscriptions: reliable (nothing lost on the way from a reliable "
                                 "publisher, as shaft-ros sim and play are) or best_effort (also takes a best-effort "
                                 "publisher's data, losing what the transport drops)"),
@@ -92,14 +97,13 @@ class AnalysisNode(Node):
         self.order_step, self.max_order = p["order_step"], p["max_order"]
         stress = None
         if p["stress"]:
-            if shaft_params is None:
-                try:
-                    shaft_params = load_params(p["preset"], p["param_file"] or None)
-                except ParameterError as exc:
-                    raise AnalysisError(f"stress: {exc}") from None
+            shaft_params = self._plant(shaft_params, p)
             stress = {g.name: float(shear_stress(g, 1.0)) for g in segment_geometries(shaft_params)
                       if g.kind != "crank" or g.user_limit is not None}
-        self.monitor = OrderMonitor(p["window_s"], p["sample_rate_hz"], p["window"], limits, stress)
+        cylinders = None
+        if not math.isnan(p["misfire_phase_deg"]):
+            cylinders = CylinderPhases(math.radians(p["misfire_phase_deg"]), self._plant(shaft_params, p).firing_phase)
+        self.monitor = OrderMonitor(p["window_s"], p["sample_rate_hz"], p["window"], limits, stress, cylinders)
         self.updates = 0
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._spectrum_pubs = {}
@@ -126,6 +130,16 @@ class AnalysisNode(Node):
             f"{p['window']} windows, {p['update_hz']:g} updates/s on {self._diagnostics.topic_name}; order limits: "
             f"{limits_text}{'; stress' if stress else ''}; a line per change of a channel's level")
         refuse_unknown_overrides(self)
+
+    @staticmethod
+    def _plant(shaft_params, p):
+        """The analysed run's ShaftParams (a bag's record), else the preset and param_file parameters'."""
+        if shaft_params is not None:
+            return shaft_params
+        try:
+            return load_params(p["preset"], p["param_file"] or None)
+        except ParameterError as exc:
+            raise AnalysisError(f"preset, param_file: {exc}") from None
 
     def _receiver(self, topic):
         return lambda data, info: self.monitor.add(topic, data)
@@ -160,6 +174,8 @@ class AnalysisNode(Node):
                                  KeyValue(key="method", value=r.spectrum.method)] + [
                     KeyValue(key=f"order {o:g} [{r.spectrum.unit}]", value=f"{peak.amplitude:.6g}")
                     for o, peak in r.orders.items()]
+                if r.cylinder is not None:
+                    status.values.append(KeyValue(key="misfiring cylinder", value=str(r.cylinder)))
             if r.gaps is not None and r.crank_gaps is not None:  # both or neither (monitor.ChannelResult)
                 status.values += [KeyValue(key="missing [%]", value=f"{100 * r.gaps.fraction:.3g}"),
                                   KeyValue(key="crank missing [%]", value=f"{100 * r.crank_gaps.fraction:.3g}"),

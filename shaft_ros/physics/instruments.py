@@ -32,7 +32,8 @@ if TYPE_CHECKING:
     from shaft_ros.physics.params import ShaftParams
     from shaft_ros.physics.stepper import Samples
 
-__all__ = ["FREE_END", "Instruments", "MeasuringGear", "PulseFaults", "Transducer", "mass_angles", "mass_axial"]
+__all__ = ["FREE_END", "Instruments", "MeasuringGear", "PulseCheck", "PulseFaults", "Transducer", "mass_angles",
+    "mass_axial"]
 
 Array = npt.NDArray[np.float64]
 FREE_END = 6  # 0-based mass index of the crankshaft's free (fore) end: crank 6, the far end from the propeller
@@ -152,8 +153,9 @@ class MeasuringGear:
         return self.pulse_values(self.teeth_passed(t, theta, theta_dot)[1])
 
     def held(self, t: Array, times: Array, vib: Array, ias: Array) -> tuple[Array, Array]:
-        """(vibratory angle [rad], IAS [rad/s]) on the sample grid t [s] of pulse_values ``times, vib, ias``: each
-        sample holds the values of the latest pulse counted at or before it (NaN until a revolution is counted)."""
+        """(vibratory angle [rad], IAS [rad/s]) on the sample grid t [s] of pulse_values ``vib, ias``, known at
+        ``times`` [s] (the pulses' own, or when a check accepted them): each sample holds the values of the latest
+        pulse known at or before it (NaN until a revolution is counted)."""
         latest = np.searchsorted(times, np.asarray(t, float), side="right") - 1
         held_vib = np.concatenate([[self._held[0]], vib])[latest + 1]
         held_ias = np.concatenate([[self._held[1]], ias])[latest + 1]
@@ -164,6 +166,58 @@ class MeasuringGear:
     def measure(self, t: Array, theta: Array, theta_dot: Array) -> tuple[Array, Array]:
         """(vibratory angle [rad], IAS [rad/s]) on the sample grid t [s] of the wheel's theta, theta_dot (held)."""
         return self.held(t, *self.tooth_values(t, theta, theta_dot))
+
+
+class PulseCheck:
+    """The counter's plausibility check of a measuring gear's pulse train, as a torsional vibration meter runs it
+    before it computes anything: each pulse is judged against the mean interval T of the last revolution
+    (``teeth`` accepted intervals) once the next pulse is in, so what passes lags one pulse (one tooth: 6 deg of
+    crank angle on 60 teeth, whatever the speed). Two pulses within 1.25 T of the last accepted one are a tooth and
+    an extra pulse: the one nearer the tooth's due time (the last plus T) stays; an interval over 1.5 T has lost
+    pulses, which are put back at equal steps. Until a revolution is accepted, pulses pass unchecked. State carries over calls,
+    so any batching of the same pulses gives the same output."""
+
+    def __init__(self, teeth: int) -> None:
+        self.teeth = int(teeth)
+        self._accepted: list[float] = []  # the last teeth + 1 accepted pulse times [s]
+        self._pending: float | None = None  # the pulse awaiting its successor
+
+    def __call__(self, times: Array) -> tuple[Array, Array]:
+        """(accepted pulse times [s], the time [s] each was accepted: its successor's) of the counted ``times``
+        [s], in order; the previous call's last pulse is judged first."""
+        out: list[float] = []
+        released: list[float] = []
+        acc = self._accepted
+        n = self.teeth
+
+        def accept(p: float, now: float) -> None:
+            out.append(p)
+            released.append(now)
+            acc.append(p)
+            if len(acc) > n + 1:
+                del acc[0]
+
+        for t in map(float, times):
+            p, self._pending = self._pending, t
+            if p is None:
+                continue
+            if len(acc) <= n:
+                accept(p, t)
+                continue
+            mean = (acc[-1] - acc[0]) / n
+            due = acc[-1] + mean  # where the next tooth should be
+            before = p - acc[-1]
+            if t - acc[-1] < 1.25 * mean:  # p and t in one interval: one is extra, the one nearer the tooth stays
+                if abs(t - due) < abs(p - due):
+                    continue
+                self._pending = None
+            elif before > 1.5 * mean:
+                k = round(before / mean)
+                start = acc[-1]
+                for j in range(1, k):
+                    accept(start + j * before / k, t)
+            accept(p, t)
+        return np.array(out), np.array(released)
 
 
 class PulseFaults(NamedTuple):
@@ -228,6 +282,7 @@ class Instruments:
         self.weights = inertia / inertia.sum()
         self.mass = params.gear_mass - 1
         self.gear = MeasuringGear(params.gear_teeth, params.gear_counter_hz)
+        self.check = PulseCheck(params.gear_teeth) if params.gear_pulse_check else None
         self.torque = Transducer(sample_rate, bandwidth_hz=params.torque_bandwidth,
                                  full_scale=params.torque_full_scale, bits=params.torque_bits)
         self.probe = Transducer(sample_rate, bandwidth_hz=params.probe_bandwidth, full_scale=params.probe_full_scale,
@@ -244,13 +299,17 @@ class Instruments:
         angle, speed = theta[:, self.mass], theta_dot[:, self.mass]
         if len(angle) and angle[0] < self._angle:  # ~/reset turned the shaft back to 0: the count starts again
             self.gear = MeasuringGear(self.gear.teeth, self.gear.counter_hz)
+            self.check = PulseCheck(self.gear.teeth) if self.check is not None else None
             self._pulse = math.nan
         if len(angle):
             self._angle = float(angle[-1])
         if faults.spacing is not None or self.gear.spacing_error.any():
             self.gear.spacing_error = np.zeros(self.gear.teeth) if faults.spacing is None else faults.spacing
         _, times = self.gear.teeth_passed(samples.t, angle, speed)
-        vib, ias = self.gear.held(samples.t, *self.gear.pulse_values(self._faulted(times, faults)))
+        pulses = self._faulted(times, faults)
+        pulses, released = self.check(pulses) if self.check is not None else (pulses, pulses)
+        _, vib, ias = self.gear.pulse_values(pulses)  # the values of the last len(vib) pulses
+        vib, ias = self.gear.held(samples.t, released[len(released) - len(vib):], vib, ias)
         k_t = params.k_t_effective[0]
         torque = self.torque.measure(k_t * samples.beta[:, 0])
         axial = self.probe.measure(mass_axial(samples)[:, 6])
