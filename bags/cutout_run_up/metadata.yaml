@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 60000000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 83858
+  message_count: 83855
   topics_with_message_count:
   - topic_metadata:
       name: /shaft/torsional
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 11797
+    message_count: 11794
   - topic_metadata:
       name: /shaft/torque
       type: sensor_msgs/msg/JointState
@@ -193,6 +193,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 60000000000
-    message_count: 83858
+    message_count: 83855
   custom_data: null
   ros_distro: jazzy

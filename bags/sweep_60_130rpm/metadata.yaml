@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 39996000000
   starting_time:
     nanoseconds_since_epoch: 16004000000
-  message_count: 69606
+  message_count: 69600
   topics_with_message_count:
   - topic_metadata:
       name: /shaft/torsional
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 9565
+    message_count: 9559
   - topic_metadata:
       name: /shaft/torque
       type: sensor_msgs/msg/JointState
@@ -193,6 +193,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 16004000000
     duration:
       nanoseconds: 39996000000
-    message_count: 69606
+    message_count: 69600
   custom_data: null
   ros_distro: jazzy

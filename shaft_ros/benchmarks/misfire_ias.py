@@ -139,10 +139,9 @@ def run(args: argparse.Namespace) -> int:
             if inside:
                 naming.append(inside[0][0] - episode.start_s)
             inside = [c for _, c in inside]
-            share = sum(c == cylinder for c in inside) / len(inside) if inside else None
+            share = 100 * sum(c == cylinder for c in inside) / len(inside) if inside else None
             rows.append([label, f"{rpm:g}", "yes" if episode.detected else "no", _fmt(episode.delay_s),
-                         _fmt(episode.clear_delay_s), str(first or "-"), _fmt(None if share is None else 100 * share, 0),
-                         str(scored.false_alarms)])
+                         _fmt(episode.clear_delay_s), str(first or "-"), _fmt(share, 0), str(scored.false_alarms)])
         else:
             false_raises[(label, rpm)] = scored.alarms_raised  # the shaft is healthy: every alarm is false
             rows.append([label, f"{rpm:g}", "-", "-", "-", "-", "-", str(scored.alarms_raised)])

@@ -179,11 +179,11 @@ def sensor_fault_sets():
         f"every kind on every channel ({len(every)} faults)": every}
 
 
-def _start_node(sample_rate, sensor_faults=(), preset=None):
+def _start_node(sample_rate, sensor_faults=(), preset=None, foxglove=False):
     ros_args = ["-r", f"__ns:={NAMESPACE}", "--log-level", "warn"]
     if sensor_faults:
         ros_args += ["-p", f"sensor_faults:={json.dumps(list(sensor_faults))}"]
-    own = ["--preset", preset] if preset else []
+    own = (["--preset", preset] if preset else []) + (["--foxglove", "127.0.0.1:0"] if foxglove else [])
     cmd = shaft_ros_command("sim", "--sample-rate", str(sample_rate), *own, "--ros-args", *ros_args)
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
 
@@ -192,9 +192,9 @@ def _last_stamp(messages):
     return decode_joint_states([messages[-1][2]]).stamp_ns[0] if messages else -1
 
 
-def measure(receiver, sample_rate, seconds, busy=0, sensor_faults=(), preset=None):
+def measure(receiver, sample_rate, seconds, busy=0, sensor_faults=(), preset=None, foxglove=False):
     """Run the node at ``sample_rate`` (with the ``sensor_faults`` parameter entries, on ``preset``, None: the
-    default) and measure it over
+    default; with ``foxglove``, serving its topics over the Foxglove WebSocket protocol too) and measure it over
     ``seconds`` beside the bare tick loop, with ``busy`` competing busy processes: CPU, stamp statistics of the
     stamped topics, health, the receiver's state.
 
@@ -206,7 +206,7 @@ def measure(receiver, sample_rate, seconds, busy=0, sensor_faults=(), preset=Non
     receiver.spin_until(lambda: False, 0.2)
     receiver.clear()
     launched = time.time_ns()
-    proc = _start_node(sample_rate, sensor_faults, preset)
+    proc = _start_node(sample_rate, sensor_faults, preset, foxglove)
     topics = [t for t in receiver.received if t != I.TOPIC_RPM]
     try:
         if not receiver.spin_until(lambda: all(_last_stamp(receiver.received[t]) >= launched for t in topics),
@@ -275,16 +275,17 @@ def _sensor_cpu(receiver, seconds, repeats):
 def run(args):
     main_seconds = args.seconds or (QUICK_SECONDS if args.quick else MAIN_SECONDS)
     ladder_seconds = QUICK_LADDER_SECONDS if args.quick else LADDER_SECONDS
-    receiver = Receiver((I.TOPIC_TORSIONAL, I.TOPIC_LONGITUDINAL, I.TOPIC_CRANK, I.TOPIC_RPM))
+    receiver = Receiver(tuple(topic for topic, _ in I.DATA_TOPICS.values()))  # every data topic, the instruments'
     try:
         idle = measure(receiver, 1000.0, main_seconds)
         paper = measure(receiver, 1000.0, min(main_seconds, SENSOR_SECONDS), preset="paper_stable")
+        served = measure(receiver, 1000.0, min(main_seconds, SENSOR_SECONDS), foxglove=True)
         loaded = measure(receiver, 1000.0, main_seconds, busy=BUSY)
         sensor_rows = _sensor_cpu(receiver, QUICK_SENSOR_SECONDS if args.quick else SENSOR_SECONDS,
                                   1 if args.quick else SENSOR_REPEATS)
     finally:
         receiver.close()
-    # One Python subscriber to all four topics saturates before the node does; the ladder takes one topic and
+    # One Python subscriber to all the topics saturates before the node does; the ladder takes one topic and
     # /diagnostics for the node's own lag, so it measures the node rather than this process.
     receiver = Receiver((I.TOPIC_TORSIONAL,))
     ladder = []
@@ -297,15 +298,19 @@ def run(args):
         receiver.close()
 
     rows = [
-        ("node CPU at 1 kHz, % of one core (ship, the default)", f"{idle['cpu']:.1f}", f"<= {TARGET_CPU:g}"),
+        ("node CPU at 1 kHz, % of one core (ship, the default; its 7 data topics, the instruments' 3 among "
+         "them)", f"{idle['cpu']:.1f}", f"<= {TARGET_CPU:g}"),
         ("  the same on paper_stable (the paper's plant)", f"{paper['cpu']:.1f}", f"<= {TARGET_CPU:g}"),
-        ("samples received (3 JointState topics)", _received(idle), "all"),
-        ("rpm messages received (window + drain)", str(idle["rpm_count"]), f">= {idle['received'] // 3}"),
+        ("  the same with --foxglove (serving every topic, no client connected)", f"{served['cpu']:.1f}",
+         f"<= {TARGET_CPU:g}"),
+        (f"samples received ({len(I.DATA_TOPICS) - 1} JointState topics)", _received(idle), "all"),
+        ("rpm messages received (window + drain)", str(idle["rpm_count"]),
+         f">= {idle['received'] // (len(I.DATA_TOPICS) - 1)}"),
         ("stamp grid error, max", f"{max(idle['grid'], loaded['grid'])} ns", "0"),
         ("node exit status on SIGINT", f"{idle['exit']}, {loaded['exit']}", "0"),
     ]
     print(f"Simulation node, {main_seconds:g} s at 1 kHz real time, subscriber in a separate process "
-          f"(all four data topics)")
+          f"(all {len(I.DATA_TOPICS)} data topics)")
     print(format_table(("measure", "value", "target"), rows))
     print()
     print(f"Lag reception - stamp [ms] at 1 kHz beside a bare Python tick loop at {TICK_RATE:g} Hz run in its own "
@@ -319,7 +324,7 @@ def run(args):
     ladder_rows = [(f"{rate:g}",) + _comparison_row("idle", r)[1:] for rate, r in ladder]
     print(f"Node CPU at 1 kHz with sensor faults (% of one core): median of {len(sensor_rows[0][1])} runs of "
           f"{QUICK_SENSOR_SECONDS if args.quick else SENSOR_SECONDS:g} s per condition, the conditions interleaved; "
-          f"idle; subscriber on all four topics")
+          f"idle; subscriber on all {len(I.DATA_TOPICS)} data topics")
     print(format_table(("sensor faults", "CPU per run", "median", f"over healthy (<= +{TARGET_SENSOR_CPU:g})",
                         "samples received"), [
         (name, " / ".join(f"{c:.1f}" for c in cpus), f"{np.median(cpus):.1f}",

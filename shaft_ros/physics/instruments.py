@@ -172,10 +172,10 @@ class PulseCheck:
     """The counter's plausibility check of a measuring gear's pulse train, as a torsional vibration meter runs it
     before it computes anything: each pulse is judged against the mean interval T of the last revolution
     (``teeth`` accepted intervals) once the next pulse is in, so what passes lags one pulse (one tooth: 6 deg of
-    crank angle on 60 teeth, whatever the speed). Two pulses within 1.25 T of the last accepted one are a tooth and
-    an extra pulse: the one nearer the tooth's due time (the last plus T) stays; an interval over 1.5 T has lost
-    pulses, which are put back at equal steps. Until a revolution is accepted, pulses pass unchecked. State carries over calls,
-    so any batching of the same pulses gives the same output."""
+    crank angle on 60 teeth, whatever the speed). Two pulses within 1.25 T of the last accepted one are a tooth
+    and an extra pulse: the one nearer the tooth's due time (the last plus T) stays; an interval over 1.5 T has
+    lost pulses, which are put back at equal steps. Until a revolution is accepted, pulses pass unchecked. State
+    carries over calls, so any batching of the same pulses gives the same output."""
 
     def __init__(self, teeth: int) -> None:
         self.teeth = int(teeth)
