@@ -34,7 +34,9 @@ _API = {
     "load_scenario": "shaft_ros.physics.scenario",
     "run_scenario": "shaft_ros.physics.scenario_run",
     "load_dataset": "shaft_ros.datasets.load",
+    "Instruments": "shaft_ros.physics.instruments",
     "MeasuringGear": "shaft_ros.physics.instruments",
+    "PulseCheck": "shaft_ros.physics.instruments",
     "Transducer": "shaft_ros.physics.instruments",
     "mass_angles": "shaft_ros.physics.instruments",
     "mass_axial": "shaft_ros.physics.instruments",
@@ -59,6 +61,8 @@ _API = {
     "fault_episodes": "shaft_ros.analysis.scoring",
     "score": "shaft_ros.analysis.scoring",
     "Score": "shaft_ros.analysis.scoring",
+    "CylinderPhases": "shaft_ros.analysis.misfire",
+    "order_phase": "shaft_ros.analysis.misfire",
     # errors
     "ShaftError": "shaft_ros.errors",
     "ParameterError": "shaft_ros.errors",
@@ -75,6 +79,7 @@ __all__ = ["__version__", *_API]
 
 if TYPE_CHECKING:  # what type checkers see of the names above (tests/test_api.py keeps the two lists equal)
     from shaft_ros.analysis.assessment import Assessment, assess_sweep
+    from shaft_ros.analysis.misfire import CylinderPhases, order_phase
     from shaft_ros.analysis.order_tracking import order_tracked_spectrum
     from shaft_ros.analysis.peaks import Peak, find_peaks
     from shaft_ros.analysis.run_arrays import RunData, load_run, load_runs
@@ -95,7 +100,14 @@ if TYPE_CHECKING:  # what type checkers see of the names above (tests/test_api.p
         ShaftError,
     )
     from shaft_ros.physics.batch import run_chunks, simulate
-    from shaft_ros.physics.instruments import MeasuringGear, Transducer, mass_angles, mass_axial
+    from shaft_ros.physics.instruments import (
+        Instruments,
+        MeasuringGear,
+        PulseCheck,
+        Transducer,
+        mass_angles,
+        mass_axial,
+    )
     from shaft_ros.physics.modes import ModalResult, modal_analysis
     from shaft_ros.physics.params import FieldSpec, ShaftParams, field_specs, load_params, preset_names
     from shaft_ros.physics.scenario import Scenario, load_scenario

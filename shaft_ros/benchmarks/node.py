@@ -156,10 +156,12 @@ def _stamp_stats(messages, period_ns, window):
 # Sensor faults of the CPU rows: one of each kind (as a test campaign sets them), and every kind on every channel.
 _SMALL = {"gain": {"factor": 1.01}, "bias": {"offset": 1e-6}, "drift": {"rate": 1e-9}, "noise": {"std": 1e-9},
           "spikes": {"rate": 0.1, "amplitude": 1e-6}, "quantization": {"step": 1e-12}, "stuck": {},
-          "dropout": {"rate": 0.1, "length": 0.01}}  # dropouts rare, so the node publishes nearly every message
+          "dropout": {"rate": 0.1, "length": 0.01},  # dropouts rare, so the node publishes nearly every message
+          "tooth_spacing": {"std": 1e-3}, "butt_joint": {"error": 1e-2}, "missing_pulses": {"probability": 1e-4},
+          "extra_pulses": {"probability": 1e-4}}
 EACH_KIND = ("torsional/position", "torsional/velocity/crank1_crank2", "torsional/effort",
              "longitudinal/position/propeller_crank1", "longitudinal/velocity", "longitudinal/effort",
-             "crank/velocity", "crank")  # the channel of each kind, in the order of sensors.KINDS
+             "crank/velocity", "crank", *(sensors.GEAR,) * len(sensors.GEAR_KINDS))  # each kind's, as sensors.KINDS
 
 
 def sensor_fault_sets():
@@ -168,11 +170,11 @@ def sensor_fault_sets():
         values = "".join(f", {k}: {v!r}" for k, v in _SMALL[kind].items())
         return f"{{kind: {kind}, channel: {channel}{values}}}"
 
-    every = []
+    every = [entry(kind, sensors.GEAR) for kind in sensors.GEAR_KINDS]
     for topic, (fields, _) in sensors.CHANNELS.items():
         for field, _unit in fields:
             every += [entry(kind, "rpm" if topic == "rpm" else f"{topic}/{field}") for kind in sensors.KINDS
-                      if kind != "dropout"]
+                      if kind != "dropout" and kind not in sensors.GEAR_KINDS]
         every.append(entry("dropout", topic))
     return {"healthy": [], f"each of the {len(sensors.KINDS)} kinds once": [
         entry(kind, channel) for kind, channel in zip(sensors.KINDS, EACH_KIND)],

@@ -62,7 +62,10 @@ Each bag is a directory in the rosbag2 layout (`metadata.yaml` and one zstd-comp
 {topics}, one message per sample, stamped on the simulation clock. `torsional` carries the relative twist
 beta_i [rad] and its rate, `longitudinal` the relative axial displacement y_i [m] and its rate, for the six
 segments `propeller_crank1` ... `crank5_crank6`; `crank` the crank angle [rad] and speed [rad/s]; `rpm` the
-speed [rev/min]. The MCAP metadata record `shaft_ros.parameters` holds every model value of the run.
+speed [rev/min]; the instruments' topics what a ship measures of that motion (msg_docs/): `measuring_gear` the
+free end's vibratory angle [rad] and IAS [rad/s] (from the first counted revolution on), `torque` the shaft
+line's torque [N m], `axial_probe` the fore end's axial position [m]. The MCAP metadata record
+`shaft_ros.parameters` holds every model value of the run.
 
 {format_table(BAG_COLUMNS, rows)}
 

@@ -7,6 +7,7 @@ so they always land between ticks. The stepper is driven by a physics.scenario_r
 scenario's events at their samples and keeps the ground truth published on shaft/faults (wire/faults.py).
 """
 
+import gc
 import math
 import threading
 import time
@@ -130,6 +131,10 @@ class SimNode(Node):
         self.create_timer(FAULTS_PERIOD, self._repeat_faults, clock=steady)
         refuse_unknown_overrides(self)
         self._advance(0)  # the ground truth at sample 0, and the scenario's events there
+        # A full collection of the ~150 000 objects the imports and the kernel leave (numba, scipy, rclpy) takes
+        # 55-62 ms here, a stall of the stream whenever the collector's oldest generation comes due (the node's
+        # own max lag read 75 ms); they live as long as the process, so they leave the collector's sight.
+        gc.freeze()
         mode = (f"{self.config.real_time_factor:g} x real time" if self.pacer.paced else "as fast as possible")
         self.get_logger().info(
             f"{self.config.params.preset} model at {self.config.sample_rate:g} Hz, {mode}, "

@@ -69,13 +69,13 @@ if TYPE_CHECKING:  # the bag writers report Samples without the stepping kernel
     from shaft_ros.physics.params import ShaftParams
     from shaft_ros.physics.stepper import Samples
 
-__all__ = ["CHANNELS", "GEAR_KINDS", "KINDS", "Measured", "SensorChain", "SensorFault", "TWO_PI", "joined",
+__all__ = ["CHANNELS", "GEAR", "GEAR_KINDS", "KINDS", "Measured", "SensorChain", "SensorFault", "TWO_PI", "joined",
     "parse_sensor_fault", "parse_sensor_fault_text", "true_columns"]
 
 TWO_PI = 2.0 * math.pi
 SENSOR_FAULT_FORM = "{kind: noise, channel: torsional/position, std: 1e-5}"  # an example, for messages
 
-GEAR = "measuring_gear"
+GEAR = "measuring_gear"  # the topic key of the measuring gear, whose pulse faults name it alone
 # kind -> {value key: (required, rule, test)}; the order of KINDS is the order of the chain
 _POSITIVE = ("a finite number > 0", lambda v: math.isfinite(v) and v > 0)
 _FINITE = ("a finite number", math.isfinite)
