@@ -6,11 +6,12 @@ Units follow REP-103 (SI: rad, m, s, N, N m); rpm is the one exception, named in
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["CHANNELS", "CRANK_JOINT_NAME", "DATA_HISTORY_S", "DATA_TOPICS", "GEAR_JOINT_NAME", "MODEL_CHANNELS",
-    "PROBE_JOINT_NAME", "SEGMENT_NAMES", "TOPIC_AXIAL_PROBE", "TOPIC_CLOCK", "TOPIC_CRANK", "TOPIC_DIAGNOSTICS",
-    "TOPIC_FAULTS", "TOPIC_LONGITUDINAL", "TOPIC_MEASURING_GEAR", "TOPIC_RPM", "TOPIC_SPEED_CMD", "TOPIC_TORQUE",
-    "TOPIC_TORSIONAL", "TORQUE_JOINT_NAME", "TYPE_CLOCK", "TYPE_DIAGNOSTIC_ARRAY", "TYPE_FLOAT64",
-    "TYPE_JOINT_STATE", "VIBRATIONS", "absolute", "data_qos_profile", "faults_qos_profile", "vibration_of"]
+__all__ = ["CHANNELS", "CRANK_JOINT_NAME", "DATA_HISTORY_S", "DATA_TOPICS", "GEAR_JOINT_NAME", "INSTRUMENT_MODES",
+    "MODEL_CHANNELS", "PROBE_JOINT_NAME", "SEGMENT_NAMES", "TOPIC_AXIAL_PROBE", "TOPIC_CLOCK", "TOPIC_CRANK",
+    "TOPIC_DIAGNOSTICS", "TOPIC_FAULTS", "TOPIC_LONGITUDINAL", "TOPIC_MEASURING_GEAR", "TOPIC_RPM",
+    "TOPIC_SPEED_CMD", "TOPIC_TORQUE", "TOPIC_TORSIONAL", "TORQUE_JOINT_NAME", "TYPE_CLOCK", "TYPE_DIAGNOSTIC_ARRAY",
+    "TYPE_FLOAT64", "TYPE_JOINT_STATE", "VALUE_ARRAYS", "VIBRATIONS", "absolute", "data_qos_profile",
+    "faults_qos_profile", "vibration_of"]
 
 # Shaft segment i joins mass i and mass i+1 (mass 1 = propeller, masses 2-7 = cranks 1-6).
 SEGMENT_NAMES = (
@@ -112,6 +113,13 @@ class Vibration:
 # The one direction table: name (as in the node's encoder keys and the analysis' quantities) -> Vibration.
 VIBRATIONS = {"torsional": Vibration(absolute(TOPIC_TORSIONAL), "beta", "rad", "torsional"),
               "longitudinal": Vibration(absolute(TOPIC_LONGITUDINAL), "y", "m", "axial")}
+
+
+# The family of natural modes (physics.modes) that shapes what each instrument reads, and the JointState array
+# that holds its values (the torque's is the effort; the others' the position)
+INSTRUMENT_MODES = {absolute(TOPIC_MEASURING_GEAR): "torsional", absolute(TOPIC_TORQUE): "torsional",
+                    absolute(TOPIC_AXIAL_PROBE): "axial"}
+VALUE_ARRAYS = {absolute(TOPIC_TORQUE): "effort"}
 
 
 def vibration_of(topic: str) -> str | None:

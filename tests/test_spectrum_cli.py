@@ -3,6 +3,7 @@
 import csv
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from sensor_msgs.msg import JointState
 from shaft_ros.bag.writer import BagWriter
 from shaft_ros.cli import main
 from shaft_ros.interfaces import SEGMENT_NAMES
+from shaft_ros.physics.params import load_params
 
 FS, REV_HZ, SECONDS = 1000, 105 / 60, 12.0
 
@@ -161,3 +163,33 @@ def test_waterfall_of_a_constant_channel_is_an_empty_map(broken_bag, tmp_path, c
     rows = list(csv.DictReader(prefix.with_suffix(".csv").open()))
     assert rows and {float(r["amplitude_m"]) for r in rows} == {0.0}
     assert prefix.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"
+
+
+SHIPPED = Path(__file__).resolve().parents[1] / "bags"
+
+
+def test_the_instruments_topics_have_spectra_in_their_units(capsys):
+    """The free end's vibratory angle, the shaft torque (the effort of its messages) and the fore end's axial
+    position of a shipped bag: each in its unit, the torque the strain gauges' k_t beta of the shaft line."""
+    bag = str(SHIPPED / "misfire_service_speed")
+    topics = ["/shaft/measuring_gear", "/shaft/torque", "/shaft/axial_probe", "/shaft/torsional"]
+    assert main(["spectrum", bag, *[a for t in topics for a in ("--topic", t)], "--start", "25", "--end", "35",
+                 "--json"]) == 0
+    found = {d["topic"]: d for d in json.loads(capsys.readouterr().out)}
+    assert [(found[t]["unit"], list(found[t]["channels"])) for t in topics[:3]] == [
+        ("rad", ["measuring_gear"]), ("N m", ["shaft_line"]), ("m", ["fore_end"])]
+    k_t = load_params("ship").k_t_effective[0]
+    twist = found["/shaft/torsional"]["channels"]["propeller_crank1"]["mean"]
+    assert found["/shaft/torque"]["channels"]["shaft_line"]["mean"] == pytest.approx(k_t * twist, rel=1e-3)
+    # a misfire's order 1 stands in the free end's vibratory angle (cylinder 3 is out from 20 to 40 s)
+    peaks = found["/shaft/measuring_gear"]["channels"]["measuring_gear"]["peaks"]
+    assert any(abs(p["order"] - 1.0) < 0.01 for p in peaks[:3])
+
+
+def test_a_waterfall_of_the_free_end_draws_the_torsional_modes(tmp_path, capsys):
+    out = tmp_path / "gear"
+    assert main(["waterfall", str(SHIPPED / "cutout_run_up"), "--topic", "/shaft/measuring_gear", "--out",
+                 str(out)]) == 0
+    assert (tmp_path / "gear.png").stat().st_size > 0
+    critical = [line for line in capsys.readouterr().out.splitlines() if line.startswith("critical speed")]
+    assert critical and all(" x torsional mode " in line for line in critical)

@@ -14,8 +14,12 @@ import numpy.typing as npt
 
 from shaft_ros.errors import AnalysisError
 from shaft_ros.interfaces import (
+    TOPIC_AXIAL_PROBE,
     TOPIC_CRANK,
+    TOPIC_MEASURING_GEAR,
     TOPIC_RPM,
+    TOPIC_TORQUE,
+    VALUE_ARRAYS,
     VIBRATIONS,
     absolute,
 )
@@ -37,8 +41,12 @@ __all__ = ["Gaps", "MAX_MISSING", "RunData", "TWO_PI", "VIBRATION_TOPICS", "gaps
     "run_from_columns", "sample_grid", "stamp_seconds"]
 
 # topic -> (symbol, displacement unit); the velocity unit is the displacement unit per second.
-QUANTITIES = {v.topic: (v.symbol, v.unit) for v in VIBRATIONS.values()}
-VIBRATION_TOPICS = tuple(QUANTITIES)
+# (symbol, unit) of the values of each topic whose spectrum means something: the model's vibrations, and the
+# instruments' (the free end's vibratory angle, the fore end's axial position, the shaft torque: VALUE_ARRAYS)
+QUANTITIES = {**{v.topic: (v.symbol, v.unit) for v in VIBRATIONS.values()},
+              absolute(TOPIC_MEASURING_GEAR): ("theta", "rad"), absolute(TOPIC_AXIAL_PROBE): ("x", "m"),
+              absolute(TOPIC_TORQUE): ("T", "N m")}
+VIBRATION_TOPICS = tuple(v.topic for v in VIBRATIONS.values())
 CHUNK = 100_000  # messages decoded per batch: bounds the transient byte copies to ~30 MB
 # A stamp may sit this fraction of a step off its grid point; further off, the topic is not sampled uniformly.
 GRID_TOLERANCE = 0.01
@@ -286,7 +294,8 @@ def load_runs(path: str | Path, topics: Iterable[str] = VIBRATION_TOPICS, start_
         # /shaft/rpm is only the fallback for a bag without the crank
         speed_topic = (crank, _joint_state(("position", "velocity"))) if crank in bag.topics else (rpm_topic, _FLOAT64)
         vibration = _joint_state(("position", "velocity") if velocity else ("position",))
-        readers = dict([(topic, vibration) for topic in topics] + [speed_topic])
+        readers = dict([(topic, _joint_state((VALUE_ARRAYS[topic],)) if topic in VALUE_ARRAYS else vibration)
+                        for topic in topics] + [speed_topic])
         decoded = _collect(bag, {t: r for t, r in readers.items() if t in bag.topics}, start_ns, end_ns)
     c, rpm = decoded.get(crank), decoded.get(rpm_topic)
     runs = []
@@ -296,10 +305,14 @@ def load_runs(path: str | Path, topics: Iterable[str] = VIBRATION_TOPICS, start_
             end = "the end" if end_s is None else f"{end_s} s"
             raise AnalysisError(f"{topic} has no messages between {start_s or 0} s and {end}")
         t = stamp_seconds(cols.stamp_ns, origin_ns)
-        assert cols.position is not None  # its reader's plan decodes them (and the velocities when asked for)
+        values = getattr(cols, VALUE_ARRAYS.get(topic, "position"))
+        assert values is not None  # its reader's plan decodes them (and the velocities when asked for)
+        if values.shape[1] == 0:
+            raise AnalysisError(f"{topic}: its messages carry no {VALUE_ARRAYS.get(topic, 'position')} values")
         # (channels, n) rows: the bulk path's arrays already are, so no copy there
-        position = np.ascontiguousarray(cols.position.T)
-        rates = np.ascontiguousarray(cols.velocity.T) if velocity and cols.velocity is not None else None
+        position = np.ascontiguousarray(values.T)
+        rates = (np.ascontiguousarray(cols.velocity.T) if velocity and cols.velocity is not None
+                 and topic not in VALUE_ARRAYS else None)
         if isinstance(c, JointStateColumns):
             assert c.position is not None and c.velocity is not None  # the crank's plan decodes both
             runs.append(run_from_columns(topic, cols.names, t, position, rates, stamp_seconds(c.stamp_ns, origin_ns),

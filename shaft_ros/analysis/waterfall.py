@@ -14,7 +14,7 @@ import numpy.typing as npt
 from shaft_ros.analysis.order_tracking import resample_to_angle
 from shaft_ros.analysis.spectrum import amplitude_spectrum
 from shaft_ros.errors import AnalysisError
-from shaft_ros.interfaces import VIBRATIONS, vibration_of
+from shaft_ros.interfaces import INSTRUMENT_MODES, VIBRATIONS, vibration_of
 from shaft_ros.physics.modes import CriticalSpeed, modal_analysis
 
 if TYPE_CHECKING:
@@ -82,9 +82,9 @@ def campbell_waterfall(
     waterfall = order_rpm_map(run_data.position[i], run_data.t[0], run_data.sample_rate_hz, run_data.crank_t,
                               run_data.crank_angle, block_revs, max_order, window, unit=run_data.unit)
     vibration = vibration_of(run_data.topic)
-    if vibration is None:
+    direction = VIBRATIONS[vibration].mode_family if vibration is not None else INSTRUMENT_MODES.get(run_data.topic)
+    if direction is None:
         raise AnalysisError(f"{run_data.topic} is not a vibration topic: no mode family to draw the modes of")
-    direction = VIBRATIONS[vibration].mode_family
     modal = modal_analysis(params, (waterfall.rpm.min(), waterfall.rpm.max()), range(1, int(max_order) + 1))
     natural = modal.torsional_hz if direction == "torsional" else modal.axial_hz
     return waterfall, direction, natural, [c for c in modal.critical_speeds if c.direction == direction]

@@ -9,7 +9,7 @@ from shaft_ros.analysis.spectrum import WINDOWS
 from shaft_ros.cli.common import add_model_arguments, check_output_file, params_from_args
 from shaft_ros.cli.spectrum import add_run_arguments
 from shaft_ros.errors import CliError
-from shaft_ros.interfaces import SEGMENT_NAMES
+from shaft_ros.interfaces import SEGMENT_NAMES, vibration_of
 
 __all__ = ["add_arguments", "run", "write_csv"]
 
@@ -17,8 +17,8 @@ __all__ = ["add_arguments", "run", "write_csv"]
 def add_arguments(parser):
     parser.add_argument("bag", help="rosbag2 directory or .mcap file of a speed sweep")
     add_run_arguments(parser)
-    parser.add_argument("--channel", default=SEGMENT_NAMES[0], metavar="NAME",
-                        help=f"segment (default {SEGMENT_NAMES[0]})")
+    parser.add_argument("--channel", metavar="NAME",
+                        help=f"segment or joint (default {SEGMENT_NAMES[0]}, or an instrument topic's one joint)")
     parser.add_argument("--block-revs", type=int, default=8,
                         help="revolutions per spectrum; order resolution is 1/this (default 8)")
     parser.add_argument("--max-order", type=float, default=25.0, help="highest engine order drawn (default 25)")
@@ -47,14 +47,18 @@ def run(args):
         raise CliError(f"--block-revs must be at least 1 revolution, got {args.block_revs}")
     if not (math.isfinite(args.max_order) and args.max_order > 0):
         raise CliError(f"--max-order must be a positive engine order, got {args.max_order:g}")
-    prefix = Path(args.out or f"waterfall_{args.channel}")
+    # a segment topic's first segment, or an instrument topic's one joint
+    channel = args.channel or (SEGMENT_NAMES[0] if vibration_of(args.topic) else Path(args.topic).name)
+    prefix = Path(args.out or f"waterfall_{channel}")
     for suffix in (".csv", ".png"):
         check_output_file(prefix.with_suffix(suffix), "--out")
     run_data = load_run(args.bag, args.topic, args.start, args.end)
-    waterfall, direction, natural, critical = campbell_waterfall(run_data, args.channel, params_from_args(args),
+    if args.channel is None and not vibration_of(args.topic):
+        channel = run_data.names[0]
+    waterfall, direction, natural, critical = campbell_waterfall(run_data, channel, params_from_args(args),
                                                                  args.block_revs, args.max_order, args.window)
     write_csv(prefix.with_suffix(".csv"), waterfall)
-    waterfall_plot(prefix.with_suffix(".png"), waterfall, f"{run_data.topic} {args.channel}", {direction: natural},
+    waterfall_plot(prefix.with_suffix(".png"), waterfall, f"{run_data.topic} {channel}", {direction: natural},
                    critical)
     print(f"{len(waterfall.rpm)} spectra from {waterfall.rpm.min():.1f} to {waterfall.rpm.max():.1f} rpm; "
           f"wrote {prefix.with_suffix('.png')} and {prefix.with_suffix('.csv')}", file=sys.stderr)
