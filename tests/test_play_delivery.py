@@ -76,9 +76,10 @@ def _play(subscribers, bag, *options, expected=None):
         player.kill()
     out, err = player.communicate()
     if expected is not None:
-        # What play had acknowledged is in this process's reader queues, not all taken yet.
+        # What play had acknowledged is in this process's reader queues, not all taken yet: 69 424 messages of
+        # the seven topics take this Python subscriber some 7 s idle and three times that beside busy cores.
         subscribers.spin_until(lambda: all(len(subscribers.received[t]) >= len(d) for t, d in expected.items()),
-                               timeout_s=10.0)
+                               timeout_s=60.0)
     return subprocess.CompletedProcess(player.args, player.returncode, out, err)
 
 
