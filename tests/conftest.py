@@ -6,11 +6,6 @@ import os
 import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-# Before any participant exists: no intraprocess delivery between this process's many participants (why: the
-# file's comment); the processes the tests start inherit it and hold one participant each, which it leaves alone.
-_PROFILES = os.path.join(os.path.dirname(__file__), "fastdds_profiles.xml")
-os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", _PROFILES)
-os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", _PROFILES)
 # CI or a developer may pin the domain; otherwise derive one from the pid (Fast DDS accepts 0-232 on localhost).
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
 

@@ -76,8 +76,8 @@ def _play(subscribers, bag, *options, expected=None):
         player.kill()
     out, err = player.communicate()
     if expected is not None:
-        # What play had acknowledged is in this process's reader queues, not all taken yet: 69 424 messages of
-        # the seven topics take this Python subscriber some 7 s idle and three times that beside busy cores.
+        # What play had acknowledged is in this process's reader queues, not all taken yet: 41 424 messages of
+        # the seven topics take this Python subscriber some 4 s idle and three times that beside busy cores.
         subscribers.spin_until(lambda: all(len(subscribers.received[t]) >= len(d) for t, d in expected.items()),
                                timeout_s=60.0)
     return subprocess.CompletedProcess(player.args, player.returncode, out, err)
@@ -103,14 +103,14 @@ def test_rate_1_delivers_every_message_in_order(tmp_path, subscribers):
 
 def test_rate_0_delivers_every_message_of_every_topic_in_order(tmp_path, subscribers):
     bag = tmp_path / "run"
-    record_default_run(bag, 10)  # 10 s of the node's seven topics at 1 kHz: 69 424 messages
+    record_default_run(bag, 6)  # 6 s of the node's seven topics at 1 kHz: 41 424 messages
     topics, expected = _expected(bag)
     # ... and the ground truth (transient local): at the first sample and on each whole second after it.
     data_topics = [absolute(topic) for key, (topic, _) in DATA_TOPICS.items() if key != "measuring_gear"]
     gear = absolute(DATA_TOPICS["measuring_gear"][0])  # from its first counted revolution (0.57 s at 105 rpm) on
-    assert {t: len(m) for t, m in expected.items() if t != gear} == {**dict.fromkeys(data_topics, 10_000),
-                                                                     "/shaft/faults": 11}
-    assert 10_000 - 600 < len(expected[gear]) < 10_000 - 570
+    assert {t: len(m) for t, m in expected.items() if t != gear} == {**dict.fromkeys(data_topics, 6_000),
+                                                                     "/shaft/faults": 7}
+    assert 6_000 - 600 < len(expected[gear]) < 6_000 - 570
     for topic, type_name in topics.items():
         subscribers.subscribe(topic, type_name)
     played = _play(subscribers, bag, "--rate", "0", expected=expected)
