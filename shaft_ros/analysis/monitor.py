@@ -321,7 +321,8 @@ class OrderMonitor:
                 results.extend(self._judge(quantity, name, s, run) for name, s in spectra.items())
         return results
 
-    def _name_cylinder(self, channel: str, run: RunData, alarm: bool) -> tuple[int | None, str]:
+    def _name_cylinder(self, cylinders: CylinderPhases, channel: str, run: RunData,
+                       alarm: bool) -> tuple[int | None, str]:
         """(cylinder or None, the note for the message) of an IAS channel whose order 1 is in ``alarm`` or not.
 
         A window that holds the misfire's onset (or the transient after it) puts order 1 off the phase of any
@@ -336,7 +337,7 @@ class OrderMonitor:
             if now - since < round(self.window_s * NS_PER_S):
                 return None, f"; cylinder named once the alarm has held {self.window_s:g} s"
             phase = order_phase(run, channel)
-            cylinder, off = self.cylinders.name(phase) if self.cylinders is not None else (0, 0.0)
+            cylinder, off = cylinders.name(phase)
             named = (cylinder, f"; cylinder {cylinder} misfiring (order 1 at {math.degrees(phase):.0f} deg when "
                                f"named, {math.degrees(off):.0f} deg off its misfire's)")
             self._naming[channel] = (since, named)
@@ -369,7 +370,8 @@ class OrderMonitor:
                 if gaps.fraction > MISSING_WARN and level == OK:
                     level, worst = WARN, f"{gaps.describe(topic)}, filled in"
         if self.cylinders is not None and quantity == "ias":
-            cylinder, note = self._name_cylinder(name, run, level in (WARN, ERROR) and worst.startswith("order 1:"))
+            cylinder, note = self._name_cylinder(self.cylinders, name, run,
+                                                 level in (WARN, ERROR) and worst.startswith("order 1:"))
             worst += note
         return ChannelResult(quantity=quantity, channel=name, spectrum=spectrum, level=level, message=worst,
                              orders=measured, gaps=run.gaps, crank_gaps=run.crank_gaps, cylinder=cylinder)
